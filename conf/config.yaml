@@ -1,0 +1,27 @@
+# benchbench: one run = dataset × corruption × [roi] × detector × backend × tracker.
+# Every plugin's defaults live in its own Config dataclass (stored in Hydra's ConfigStore);
+# a YAML file in conf/<axis>/ with the same name would override them.
+defaults:
+  - benchbench_schema
+  - dataset: synthetic_stills
+  - corruption: none
+  - roi: ground_truth
+  - detector: lightpointnet
+  - backend: pytorch
+  - tracker: rule_engine
+  - _self_
+
+seed: 0
+force: false
+
+hydra:
+  run:
+    dir: ${output.dir}/runs/${now:%Y-%m-%d_%H-%M-%S}_${detector.name}_${tracker.name}_${corruption.name}
+  sweep:
+    dir: ${output.dir}/runs/${now:%Y-%m-%d_%H-%M-%S}_sweep
+    subdir: ${hydra.job.num}_${detector.name}_${tracker.name}_${corruption.name}
+  job:
+    chdir: false
+  callbacks:
+    sweep_progress:
+      _target_: benchbench.sweep.SweepProgress
