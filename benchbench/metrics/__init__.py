@@ -1,1 +1,1 @@
-"""metrics."""
+"""Metrics: pure functions of predictions, ground truth and meta."""
