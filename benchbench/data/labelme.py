@@ -1,0 +1,222 @@
+"""The paper's LabelMe layout: DIR/images/<split>256/*.png beside DIR/labels/<split>256/*.json.
+
+Each JSON holds one point shape per virtual point (`shapes[k].points[0]`). Points are
+assigned to P_w, P_r1, P_r2 by shape label where every label names one of them (``P_w``,
+``Pw``, ``p-r1`` ... all count), else by the order of the shapes. benchbench writes its own
+extras (mm_per_px, RoI box, scene parameters) under the top-level key ``benchbench``, which
+LabelMe ignores.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from benchbench.data.problems import Problem, raise_if_any
+from benchbench.keypoints import POINT_NAMES
+
+IMAGE_SUFFIXES: tuple[str, ...] = (".png", ".jpg", ".jpeg", ".bmp")
+EXTRA_KEY = "benchbench"
+LABELME_VERSION = "5.2.1"
+
+
+@dataclass
+class LabelMeRecord:
+    """One labelled image of a LabelMe folder: where it is, its points and its extras."""
+
+    image_path: Path
+    label_path: Path
+    keypoints: np.ndarray
+    width: int
+    height: int
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+class LabelError(ValueError):
+    """One label file that cannot be used; the message says why."""
+
+
+def split_dirs(root: str | Path, split: str, suffix: str = "256") -> tuple[Path, Path]:
+    """The images and labels folders of one split: (root/images/<split><suffix>, root/labels/<split><suffix>)."""
+    root = Path(root)
+    return root / "images" / f"{split}{suffix}", root / "labels" / f"{split}{suffix}"
+
+
+def layout_help(root: str | Path, split: str, suffix: str = "256") -> str:
+    """A sentence describing the expected layout of one split under root."""
+    images, labels = split_dirs(root, split, suffix)
+    return (
+        f"expected PNG/JPEG images in {images}/ and one LabelMe JSON per image (same stem) in "
+        f"{labels}/, each JSON with three point shapes (P_w, P_r1, P_r2)"
+    )
+
+
+def _point_index(label: object) -> int | None:
+    """Index of a point name in POINT_NAMES for a shape label like 'P_w' or 'pr1', else None."""
+    key = re.sub(r"[^a-z0-9]", "", str(label).lower())
+    normalised = [re.sub(r"[^a-z0-9]", "", name.lower()) for name in POINT_NAMES]
+    return normalised.index(key) if key in normalised else None
+
+
+def parse_label(data: dict[str, Any]) -> np.ndarray:
+    """(3, 2) float32 keypoints from a loaded LabelMe JSON; raises LabelError saying what is wrong."""
+    shapes = data.get("shapes") if isinstance(data, dict) else None
+    if not isinstance(shapes, list):
+        raise LabelError("no 'shapes' list")
+    points: list[tuple[float, float]] = []
+    for k, shape in enumerate(shapes):
+        pts = shape.get("points") if isinstance(shape, dict) else None
+        if not isinstance(pts, list) or not pts:
+            raise LabelError(f"shape {k} has no points")
+        try:
+            x, y = (float(v) for v in pts[0])
+        except (TypeError, ValueError):
+            raise LabelError(f"shape {k} point is not a pair of numbers: {pts[0]!r}") from None
+        if not (np.isfinite(x) and np.isfinite(y)):
+            raise LabelError(f"shape {k} point is not finite: {pts[0]!r}")
+        points.append((x, y))
+    if len(points) != 3:
+        raise LabelError(f"expected 3 point shapes (P_w, P_r1, P_r2), found {len(points)}")
+    indices = [_point_index(shape.get("label")) for shape in shapes]
+    if all(i is not None for i in indices):
+        if sorted(indices) != [0, 1, 2]:
+            labels = [shape.get("label") for shape in shapes]
+            raise LabelError(f"shape labels {labels} do not name each of {', '.join(POINT_NAMES)} once")
+        ordered = [points[indices.index(i)] for i in range(3)]
+    else:
+        ordered = points
+    return np.asarray(ordered, dtype=np.float32)
+
+
+def label_document(
+    keypoints: np.ndarray, image_name: str, width: int, height: int, extra: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """A LabelMe JSON document with one labelled point shape per virtual point."""
+    shapes = [
+        {
+            "label": name,
+            "points": [[float(x), float(y)]],
+            "group_id": None,
+            "description": "",
+            "shape_type": "point",
+            "flags": {},
+        }
+        for name, (x, y) in zip(POINT_NAMES, np.asarray(keypoints, dtype=np.float64))
+    ]
+    doc: dict[str, Any] = {
+        "version": LABELME_VERSION,
+        "flags": {},
+        "shapes": shapes,
+        "imagePath": image_name,
+        "imageData": None,
+        "imageHeight": int(height),
+        "imageWidth": int(width),
+    }
+    if extra:
+        doc[EXTRA_KEY] = extra
+    return doc
+
+
+def read_image(path: str | Path) -> np.ndarray | None:
+    """An image file as H×W×3 uint8 RGB, or None where it does not decode."""
+    data = np.fromfile(str(path), dtype=np.uint8)
+    image = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
+    return None if image is None else cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+
+
+def write_image(path: str | Path, image: np.ndarray) -> None:
+    """Write an H×W×3 uint8 RGB image (format from the suffix)."""
+    path = Path(path)
+    ok, encoded = cv2.imencode(path.suffix, cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
+    if not ok:
+        raise OSError(f"could not encode image for {path}")
+    path.write_bytes(encoded.tobytes())
+
+
+def write_sample(
+    root: str | Path,
+    split: str,
+    stem: str,
+    image: np.ndarray,
+    keypoints: np.ndarray,
+    extra: dict[str, Any] | None = None,
+    suffix: str = "256",
+) -> tuple[Path, Path]:
+    """Write one image (PNG) and its LabelMe JSON into the layout; returns both paths."""
+    images_dir, labels_dir = split_dirs(root, split, suffix)
+    images_dir.mkdir(parents=True, exist_ok=True)
+    labels_dir.mkdir(parents=True, exist_ok=True)
+    image_path = images_dir / f"{stem}.png"
+    label_path = labels_dir / f"{stem}.json"
+    write_image(image_path, image)
+    # imagePath relative to the JSON, as LabelMe itself writes it
+    rel = Path("..", "..", "images", images_dir.name, image_path.name).as_posix()
+    doc = label_document(keypoints, rel, image.shape[1], image.shape[0], extra)
+    label_path.write_text(json.dumps(doc, indent=1))
+    return image_path, label_path
+
+
+def _image_size(path: Path) -> tuple[int, int] | None:
+    """(width, height) of a decodable image, else None."""
+    image = read_image(path)
+    return None if image is None else (image.shape[1], image.shape[0])
+
+
+def scan_split(root: str | Path, split: str, suffix: str = "256", check_images: bool = True) -> list[LabelMeRecord]:
+    """Every labelled image of one split, sorted by name; raises BadInputError listing every bad file."""
+    images_dir, labels_dir = split_dirs(root, split, suffix)
+    problems: list[Problem] = []
+    for folder in (images_dir, labels_dir):
+        if not folder.is_dir():
+            problems.append(Problem(folder, f"folder missing; {layout_help(root, split, suffix)}"))
+    raise_if_any(f"LabelMe split {split!r} under {root}", problems)
+
+    images = {p.stem: p for p in sorted(images_dir.iterdir()) if p.suffix.lower() in IMAGE_SUFFIXES}
+    labels = {p.stem: p for p in sorted(labels_dir.iterdir()) if p.suffix.lower() == ".json"}
+    if not images and not labels:
+        problems.append(Problem(images_dir, f"no images and no labels; {layout_help(root, split, suffix)}"))
+    for stem in sorted(set(images) - set(labels)):
+        problems.append(Problem(images[stem], f"image without its label {labels_dir / (stem + '.json')}"))
+
+    parsed: dict[str, tuple[np.ndarray, dict[str, Any]]] = {}
+    for stem, label_path in labels.items():
+        if stem not in images:
+            problems.append(Problem(label_path, f"label without its image (no {stem}.* in {images_dir})"))
+            continue
+        try:
+            data = json.loads(label_path.read_text())
+            parsed[stem] = (parse_label(data), dict(data.get(EXTRA_KEY) or {}))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            problems.append(Problem(label_path, f"not readable JSON ({exc})"))
+        except LabelError as exc:
+            problems.append(Problem(label_path, str(exc)))
+
+    stems = sorted(parsed)
+    if check_images:
+        # decoding is what proves an image usable; threads overlap it (cv2 releases the GIL)
+        with ThreadPoolExecutor(max_workers=4) as pool:
+            sizes = dict(zip(stems, pool.map(lambda s: _image_size(images[s]), stems)))
+    else:
+        sizes = {s: None for s in stems}
+
+    records: list[LabelMeRecord] = []
+    for stem in stems:
+        keypoints, extra = parsed[stem]
+        size = sizes[stem]
+        if check_images and size is None:
+            problems.append(Problem(images[stem], "image does not decode"))
+            continue
+        width, height = size if size else (0, 0)
+        if size and not np.all((keypoints >= -0.5) & (keypoints <= np.array([width, height]) - 0.5)):
+            problems.append(Problem(labels[stem], f"point outside the {width}×{height} image: {keypoints.tolist()}"))
+            continue
+        records.append(LabelMeRecord(images[stem], labels[stem], keypoints, width, height, extra))
+    raise_if_any(f"LabelMe split {split!r} under {root}", problems)
+    return records
