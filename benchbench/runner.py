@@ -1,0 +1,262 @@
+"""One run: dataset → corruption → [RoI crop] → detector → tracker → metrics → JSON record."""
+
+from __future__ import annotations
+
+import itertools
+import time
+import traceback
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, Callable, Iterable, Iterator
+
+import numpy as np
+import pandas as pd
+from omegaconf import DictConfig, OmegaConf
+from tqdm import tqdm
+
+from benchbench.config import build_plugin
+from benchbench.contracts import (
+    Backend,
+    BackendUnavailable,
+    Calibration,
+    Corruption,
+    Dataset,
+    Detector,
+    LearnedDetector,
+    RoiLocator,
+    Sample,
+    Tracker,
+)
+from benchbench.frames import frame_points, full_frame_columns, points_to_columns
+from benchbench.keypoints import crop_offset
+from benchbench.metrics.bins import point_metrics
+from benchbench.results import environment, find_ok_record, record_path, run_key, write_record
+
+PIPELINE_AXES: tuple[str, ...] = ("dataset", "corruption", "roi", "detector", "backend", "tracker")
+
+
+@dataclass
+class Stages:
+    """The plugins of one run, built from its config."""
+
+    dataset: Dataset
+    corruption: Corruption
+    roi: RoiLocator
+    detector: Detector
+    backend: Backend
+    tracker: Tracker
+
+    def fingerprints(self) -> dict[str, str]:
+        """Content hashes of what the plugins bring beyond their configs (data, weights)."""
+        return {axis: getattr(self, axis).fingerprint() for axis in PIPELINE_AXES}
+
+
+def build_stages(cfg: DictConfig) -> Stages:
+    """Instantiate every stage of a run from its config."""
+    return Stages(**{axis: build_plugin(axis, cfg[axis]) for axis in PIPELINE_AXES})
+
+
+def run(cfg: DictConfig, run_dir: Path) -> dict[str, Any]:
+    """Run one configuration and write its record; returns the record (also for skipped runs)."""
+    config = OmegaConf.to_container(cfg, resolve=True)
+    assert isinstance(config, dict)
+    started = datetime.now(timezone.utc)
+    record: dict[str, Any] = {
+        "schema": 1,
+        "axes": {axis: config[axis]["name"] for axis in PIPELINE_AXES},
+        "config": config,
+        "started": started.isoformat(),
+        "environment": environment(),
+        "artifacts": {"run_dir": str(run_dir)},
+        "metrics": {},
+    }
+    fingerprints: dict[str, str] = {}
+    try:
+        stages = build_stages(cfg)
+        fingerprints = stages.fingerprints()
+        record["key"] = run_key(config, fingerprints)
+        existing = None if cfg.force else find_ok_record(cfg.output.dir, record["key"])
+        if existing is not None:
+            existing["skipped"] = True
+            return existing
+        record["metrics"], record["timings"], frames = evaluate(stages, cfg)
+        predictions = run_dir / "predictions.csv"
+        frames.to_csv(predictions, index=False)
+        record["artifacts"]["predictions"] = str(predictions)
+        record["status"] = "ok"
+    except BackendUnavailable as exc:
+        record.update(status="unavailable", error=str(exc))
+    except Exception as exc:  # a failing run is recorded, so that a sweep goes on
+        record.update(status="failed", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
+    record.setdefault("key", run_key(config, fingerprints))
+    record["fingerprints"] = fingerprints
+    record["finished"] = datetime.now(timezone.utc).isoformat()
+    path = write_record(record_path(cfg.output.dir, record["key"]), record)
+    record["artifacts"]["record"] = str(path)
+    return record
+
+
+def evaluate(stages: Stages, cfg: DictConfig) -> tuple[dict[str, float], dict[str, float], pd.DataFrame]:
+    """Push every sample through the stages; metrics, timings and the per-frame table."""
+    fit_split = getattr(stages.detector, "fit_split", None)
+    if fit_split:
+        train_cfg = OmegaConf.merge(cfg.dataset, {"split": fit_split})
+        stages.detector.fit(list(build_plugin("dataset", train_cfg)))
+    predict = make_predict(stages.detector, stages.backend)
+    samples = itertools.islice(iter(stages.dataset), cfg.limit) if cfg.limit else iter(stages.dataset)
+    total = min(len(stages.dataset), cfg.limit) if cfg.limit else len(stages.dataset)
+    rows: list[dict[str, Any]] = []
+    clock = _Clock()
+    detector_size = getattr(stages.detector, "input_size", None)
+    # Reading counts towards the pipeline's time, corrupting does not: it stands for the world.
+    corrupted = corrupt_all(clock.timed(samples), stages.corruption, cfg.corruption.severity, cfg.seed)
+    with tqdm(total=total, desc="frames", unit="frame", leave=False) as bar:
+        for group in group_by_sequence(corrupted):
+            rows.extend(run_group(group, stages, predict, detector_size, cfg.batch_size, clock))
+            bar.update(len(rows) - bar.n)
+    if not rows:
+        raise ValueError(f"dataset {stages.dataset.config.name!r} yielded no samples")
+    frames = pd.DataFrame(rows)
+    frames = pd.concat([frames] + [full_frame_columns(frames, p) for p in ("gt", "raw", "pred")], axis=1)
+    metrics = frame_metrics(frames)
+    metrics.update(stages.detector.complexity())
+    metrics["pipeline_fps"] = len(frames) / clock.seconds if clock.seconds > 0 else float("nan")
+    if cfg.speed.enabled:
+        metrics.update(measure_detector_speed(stages.detector, predict, cfg))
+    timings = {"pipeline_s": clock.seconds, "frames": float(len(frames))}
+    return metrics, timings, frames
+
+
+def make_predict(detector: Detector, backend: Backend) -> Callable[[np.ndarray], np.ndarray]:
+    """uint8 N×H×W×3 images -> N×3×2 points, through the backend for learned detectors."""
+    if not isinstance(detector, LearnedDetector):
+        return detector.predict
+    predictor = backend.prepare(detector)
+    return lambda images: np.asarray(predictor(detector.preprocess(images)), dtype=np.float32)
+
+
+def corrupt_all(samples: Iterable[Sample], corruption: Corruption, severity: int, seed: int) -> Iterator[Sample]:
+    """Each sample with the corruption applied, its rng derived from the run seed and its index."""
+    for index, sample in enumerate(samples):
+        rng = np.random.default_rng([seed, index])
+        image, keypoints = corruption(sample.image, severity, rng, sample.keypoints)
+        yield Sample(image=image, keypoints=keypoints, meta=sample.meta)
+
+
+def group_by_sequence(samples: Iterable[Sample]) -> Iterator[list[Sample] | Iterator[Sample]]:
+    """Consecutive frames of one sequence as one group; each still as a group of its own."""
+    counter = itertools.count()
+    for _, group in itertools.groupby(samples, key=lambda s: s.meta.sequence or f"\0still{next(counter)}"):
+        yield group
+
+
+def run_group(
+    group: Iterable[Sample],
+    stages: Stages,
+    predict: Callable[[np.ndarray], np.ndarray],
+    detector_size: tuple[int, int] | None,
+    batch_size: int,
+    clock: "_Clock",
+) -> list[dict[str, Any]]:
+    """Calibrate the RoI and reset the tracker on a group's first frames, then detect and track it."""
+    frames = iter(group)
+    head = list(itertools.islice(frames, max(1, int(getattr(stages.roi.config, "calibration_frames", 1)))))
+    first = head[0]
+    stages.tracker.reset(Calibration(mm_per_px=first.meta.mm_per_px, fps=first.meta.fps or 30.0))
+    needs_crop = detector_size is not None and first.image.shape[:2] != tuple(detector_size)[::-1]
+    if needs_crop:
+        with clock:
+            stages.roi.calibrate(head)
+    rows: list[dict[str, Any]] = []
+    stream = itertools.chain(head, frames)
+    while batch := list(itertools.islice(stream, batch_size)):
+        with clock:
+            crops, boxes = zip(*(crop_sample(s, stages.roi) if needs_crop else (s, None) for s in batch))
+            raw = predict(np.stack([c.image for c in crops]))
+            steps = [stages.tracker.update(points, c.meta.time_s) for points, c in zip(raw, crops)]
+        rows.extend(frame_row(c, box, r, st) for c, box, r, st in zip(crops, boxes, raw, steps))
+    return rows
+
+
+def crop_sample(sample: Sample, roi: RoiLocator) -> tuple[Sample, tuple[int, int, int, int]]:
+    """The RoI crop of a full-frame sample, its keypoints in crop pixels, and the box used."""
+    x, y, w, h = (int(v) for v in roi.box(sample))
+    height, width = sample.image.shape[:2]
+    if x < 0 or y < 0 or x + w > width or y + h > height:
+        raise ValueError(f"RoI box {(x, y, w, h)} of {sample.meta.source} lies outside the {width}×{height} frame")
+    keypoints = None if sample.keypoints is None else crop_offset(sample.keypoints, (x, y))
+    return Sample(image=np.ascontiguousarray(sample.image[y : y + h, x : x + w]), keypoints=keypoints, meta=sample.meta), (x, y, w, h)
+
+
+def frame_row(sample: Sample, box: tuple[int, int, int, int] | None, raw: np.ndarray, step: Any) -> dict[str, Any]:
+    """One row of the predictions table."""
+    meta = sample.meta
+    row: dict[str, Any] = {
+        "source": meta.source,
+        "sequence": meta.sequence or "",
+        "frame": meta.frame,
+        "time_s": meta.time_s,
+        "fps": meta.fps if meta.fps is not None else float("nan"),
+        "mm_per_px": meta.mm_per_px,
+        "corner_case": meta.corner_case or "",
+        "roi_x": box[0] if box else 0,
+        "roi_y": box[1] if box else 0,
+    }
+    row.update(points_to_columns("gt", sample.keypoints))
+    row.update(points_to_columns("raw", raw))
+    row.update(points_to_columns("pred", step.points))
+    row["verdict"] = step.verdict
+    row["fired_rules"] = ";".join(step.fired_rules)
+    return row
+
+
+def frame_metrics(frames: pd.DataFrame) -> dict[str, float]:
+    """Accuracy of the tracked points against ground truth, and sequence metrics where there are sequences."""
+    metrics: dict[str, float] = {}
+    labelled = frames[frames["gt_P_w_x"].notna()]
+    if len(labelled):
+        metrics.update(point_metrics(frame_points(labelled, "pred"), frame_points(labelled, "gt"), labelled["mm_per_px"].to_numpy()))
+    metrics["n_frames"] = float(len(frames))
+    if (frames["sequence"] != "").any():
+        from benchbench.metrics.sequence import sequence_metrics
+
+        metrics.update(sequence_metrics(frames[frames["sequence"] != ""]))
+    return metrics
+
+
+def measure_detector_speed(detector: Detector, predict: Callable[[np.ndarray], np.ndarray], cfg: DictConfig) -> dict[str, float]:
+    """Latency and throughput of the detector on this run's backend."""
+    from benchbench.speed import measure_speed
+
+    size = getattr(detector, "input_size", (256, 256))
+    example = np.random.default_rng(cfg.seed).integers(0, 256, (1, size[1], size[0], 3), dtype=np.uint8)
+    return measure_speed(predict, example, warmup=cfg.speed.warmup, repeats=cfg.speed.repeats, batch=cfg.speed.batch)
+
+
+class _Clock:
+    """Adds up the time spent in the pipeline proper (reading, cropping, detecting, tracking)."""
+
+    def __init__(self) -> None:
+        self.seconds = 0.0
+        self._start = 0.0
+
+    def __enter__(self) -> "_Clock":
+        self._start = time.perf_counter()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.seconds += time.perf_counter() - self._start
+
+    def timed(self, items: Iterable[Any]) -> Iterator[Any]:
+        """Iterate, counting the time spent producing each item."""
+        iterator = iter(items)
+        while True:
+            with self:
+                item = next(iterator, _END)
+            if item is _END:
+                return
+            yield item
+
+
+_END = object()

@@ -1,0 +1,46 @@
+"""The short table printed at the end of a run."""
+
+from __future__ import annotations
+
+from typing import Any
+
+SUMMARY_METRICS: tuple[str, ...] = (
+    "bin_0_1.P_w",
+    "bin_0_1.P_r1",
+    "bin_0_1.mean3",
+    "bin_gt_20.mean3",
+    "err_px_mean.mean3",
+    "implausible_rate",
+    "disp_rmse_mm",
+    "disp_rmse_mm.raw",
+    "roi_hit_rate",
+    "params",
+    "macs",
+    "latency_ms.p50",
+    "pipeline_fps",
+)
+
+
+def format_summary(record: dict[str, Any]) -> str:
+    """A few lines: the run's axes, status, and its main metrics where present."""
+    axes = " ".join(f"{k}={v}" for k, v in record.get("axes", {}).items())
+    status = "skipped (ok record exists; force=true reruns)" if record.get("skipped") else record.get("status", "?")
+    lines = [f"run {record.get('key', '?')}: {axes}", f"  status: {status}"]
+    if record.get("error"):
+        lines.append(f"  error: {record['error']}")
+    metrics = record.get("metrics", {})
+    shown = [(name, metrics[name]) for name in SUMMARY_METRICS if name in metrics]
+    width = max((len(name) for name, _ in shown), default=0)
+    lines.extend(f"  {name:<{width}}  {_fmt(value)}" for name, value in shown)
+    if record.get("artifacts", {}).get("record"):
+        lines.append(f"  record: {record['artifacts']['record']}")
+    return "\n".join(lines)
+
+
+def _fmt(value: float) -> str:
+    """Shares as percentages-looking decimals, counts in SI units."""
+    if value is None or value != value:
+        return "n/a"
+    if abs(value) >= 1e6:
+        return f"{value / 1e9:.3f} G" if abs(value) >= 1e9 else f"{value / 1e6:.3f} M"
+    return f"{value:.4g}"
