@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from benchbench.config import register_configs
-from benchbench.registry import AXES, LoadedPlugin, unknown_name_message
+from benchbench.registry import AXES, LoadedPlugin, PluginError, unknown_name_message
 
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 
@@ -79,7 +79,11 @@ def main() -> int:
     if "-h" in argv or "--help" in argv:
         print(HELP)
         return 0
-    loaded = register_configs()
+    try:
+        loaded = register_configs()
+    except PluginError as exc:
+        print(f"benchbench: {exc}", file=sys.stderr)
+        return 2
     problem = check_overrides(argv, loaded)
     if problem:
         print(f"benchbench: {problem}", file=sys.stderr)

@@ -1,0 +1,1 @@
+"""An example benchbench plugin package."""

@@ -1,0 +1,83 @@
+"""Plugin discovery: built-ins through their entry points; broken and clashing third-party packages."""
+
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path
+
+from conftest import EXAMPLE_PLUGIN, make_venv, run_benchbench
+
+from benchbench.contracts import Detector, Tracker
+from benchbench.registry import AXES, find_plugins, get_plugin_class, load_plugins
+
+
+def test_builtins_are_found_through_entry_points():
+    refs = {(r.axis, r.name): r for r in find_plugins()}
+    for axis, name in [("detector", "lightpointnet"), ("tracker", "rule_engine"), ("corruption", "fog"),
+                       ("dataset", "labelme"), ("roi", "yolov3_tiny"), ("backend", "onnxruntime")]:
+        assert refs[(axis, name)].distribution == "benchbench"
+        assert refs[(axis, name)].group == AXES[axis][0]
+
+
+def test_every_builtin_loads():
+    broken = [f"{p.ref.describe()}: {p.error}" for p in load_plugins() if p.cls is None]
+    assert broken == []
+
+
+def test_loaded_classes_derive_from_their_axis():
+    assert issubclass(get_plugin_class("tracker", "none"), Tracker)
+    assert issubclass(get_plugin_class("detector", "template_line"), Detector)
+
+
+def write_package(root: Path, name: str, entry_points: dict[str, str], modules: dict[str, str]) -> Path:
+    """A tiny installable package with the given entry points (group -> 'name = target' lines)."""
+    root.mkdir(parents=True)
+    groups = "\n".join(f'[project.entry-points."{group}"]\n{lines}\n' for group, lines in entry_points.items())
+    (root / "pyproject.toml").write_text(textwrap.dedent(f"""\
+        [build-system]
+        requires = ["setuptools>=68"]
+        build-backend = "setuptools.build_meta"
+
+        [project]
+        name = "{name}"
+        version = "9.9.9"
+
+        [tool.setuptools]
+        py-modules = {sorted(modules)!r}
+
+        """) + groups)
+    for module, source in modules.items():
+        (root / f"{module}.py").write_text(textwrap.dedent(source))
+    return root
+
+
+def test_broken_plugin_is_listed_with_its_error_and_others_load(tmp_path):
+    broken = write_package(
+        tmp_path / "broken", "bb-broken-plugin",
+        {"benchbench.detectors": "shattered = bb_shattered:Detector\nnot_a_detector = bb_wrongtype:Thing"},
+        {"bb_shattered": "raise ImportError('needs libfoo 3')\n", "bb_wrongtype": "class Thing: pass\n"},
+    )
+    python = make_venv(tmp_path / "venv", EXAMPLE_PLUGIN, broken)
+    result = run_benchbench(python, cwd=tmp_path, module="benchbench.list")
+    assert result.returncode == 1  # something failed to load, which the exit status says
+    lines = {line.split()[1]: line for line in result.stdout.splitlines()[1:]}
+    assert "bb-broken-plugin" in lines["shattered"] and "ImportError: needs libfoo 3" in lines["shattered"]
+    assert "not a subclass" in lines["not_a_detector"]
+    assert lines["example_edges"].rstrip().endswith("ok")
+    # the runner refuses the broken one by name, in one line
+    run = run_benchbench(python, "detector=shattered", cwd=tmp_path)
+    assert run.returncode == 2
+    assert "detector 'shattered' (bb-broken-plugin 9.9.9) failed to load: ImportError: needs libfoo 3" in run.stderr
+
+
+def test_same_name_in_one_group_names_both_distributions(tmp_path):
+    clash = write_package(
+        tmp_path / "clash", "bb-clashing-plugin",
+        {"benchbench.detectors": "example_edges = bb_clash:Edges"},
+        {"bb_clash": "from bbexample.detector import StrongestEdges as Edges\n"},
+    )
+    python = make_venv(tmp_path / "venv", EXAMPLE_PLUGIN, clash)
+    result = run_benchbench(python, cwd=tmp_path, module="benchbench.list")
+    assert result.returncode == 2
+    assert "benchbench-example-plugin" in result.stderr and "bb-clashing-plugin" in result.stderr
+    assert "'example_edges'" in result.stderr

@@ -1,0 +1,53 @@
+"""Run records: keys, atomic writes, finding ok records."""
+
+import json
+
+import pytest
+
+from benchbench.results import find_ok_record, read_record, record_path, run_key, write_record
+
+
+class Unserialisable:
+    """A value whose conversion to JSON fails."""
+
+    def tolist(self):
+        raise RuntimeError("failed half-way")
+
+
+def test_key_ignores_volatile_keys_but_not_the_rest():
+    base = {"seed": 0, "detector": {"name": "a"}, "force": False, "output": {"dir": "x"}}
+    same = {**base, "force": True, "output": {"dir": "elsewhere"}}
+    assert run_key(base, {"dataset": "d1"}) == run_key(same, {"dataset": "d1"})
+    assert run_key(base, {"dataset": "d1"}) != run_key(base, {"dataset": "d2"})
+    assert run_key(base, {}) != run_key({**base, "seed": 1}, {})
+
+
+def test_write_is_atomic_and_leaves_no_temp(tmp_path):
+    path = record_path(tmp_path, "k1")
+    write_record(path, {"key": "k1", "status": "ok", "metrics": {"a": 1.0}})
+    assert read_record(path)["metrics"] == {"a": 1.0}
+    # a record that fails half-way through serialisation leaves the old file untouched, no temp behind
+    with pytest.raises(RuntimeError, match="half-way"):
+        write_record(path, {"key": "k1", "status": "ok", "metrics": {"a": 2.0}, "z": Unserialisable()})
+    assert read_record(path)["metrics"] == {"a": 1.0}
+    assert [p.name for p in path.parent.iterdir()] == ["k1.json"]
+
+
+def test_status_is_checked(tmp_path):
+    with pytest.raises(ValueError, match="status"):
+        write_record(tmp_path / "r.json", {"key": "k", "status": "done"})
+
+
+def test_find_ok_record_only_finds_ok(tmp_path):
+    write_record(record_path(tmp_path, "good"), {"key": "good", "status": "ok"})
+    write_record(record_path(tmp_path, "bad"), {"key": "bad", "status": "failed", "error": "boom"})
+    assert find_ok_record(tmp_path, "good")["key"] == "good"
+    assert find_ok_record(tmp_path, "bad") is None
+    assert find_ok_record(tmp_path, "missing") is None
+
+
+def test_read_record_names_the_file(tmp_path):
+    bad = tmp_path / "not_a_record.json"
+    bad.write_text(json.dumps({"hello": 1}))
+    with pytest.raises(ValueError, match="not_a_record.json"):
+        read_record(bad)
