@@ -88,6 +88,9 @@ def main() -> int:
     if problem:
         print(f"benchbench: {problem}", file=sys.stderr)
         return 2
+    # Hydra's parser only takes -m before the overrides; users write it anywhere.
+    multirun = [a for a in argv if a in ("-m", "--multirun")]
+    sys.argv = [sys.argv[0], *multirun[:1], *(a for a in argv if a not in ("-m", "--multirun"))]
     statuses: list[str] = []
 
     import hydra

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import MISSING, DictConfig, OmegaConf
 
 from benchbench.contracts import Plugin
 from benchbench.registry import AXES, LoadedPlugin, PluginError, load_plugins
@@ -37,7 +37,14 @@ class SpeedConfig:
 
 @dataclass
 class RunSchema:
-    """Top-level keys of a run besides the plugin axes."""
+    """Top-level keys of a run; each axis holds the chosen plugin's config (its `name` and options)."""
+
+    dataset: Any = MISSING
+    corruption: Any = MISSING
+    roi: Any = MISSING
+    detector: Any = MISSING
+    backend: Any = MISSING
+    tracker: Any = MISSING
 
     seed: int = 0
     force: bool = False

@@ -31,6 +31,7 @@ from benchbench.contracts import (
 from benchbench.frames import frame_points, full_frame_columns, points_to_columns
 from benchbench.keypoints import crop_offset
 from benchbench.metrics.bins import point_metrics
+from benchbench.metrics.roi import roi_hit_rate
 from benchbench.results import environment, find_ok_record, record_path, run_key, write_record
 
 PIPELINE_AXES: tuple[str, ...] = ("dataset", "corruption", "roi", "detector", "backend", "tracker")
@@ -200,9 +201,8 @@ def frame_row(sample: Sample, box: tuple[int, int, int, int] | None, raw: np.nda
         "fps": meta.fps if meta.fps is not None else float("nan"),
         "mm_per_px": meta.mm_per_px,
         "corner_case": meta.corner_case or "",
-        "roi_x": box[0] if box else 0,
-        "roi_y": box[1] if box else 0,
     }
+    row.update(zip(("roi_x", "roi_y", "roi_w", "roi_h"), box or (0, 0, 0, 0)))
     row.update(points_to_columns("gt", sample.keypoints))
     row.update(points_to_columns("raw", raw))
     row.update(points_to_columns("pred", step.points))
@@ -217,6 +217,10 @@ def frame_metrics(frames: pd.DataFrame) -> dict[str, float]:
     labelled = frames[frames["gt_P_w_x"].notna()]
     if len(labelled):
         metrics.update(point_metrics(frame_points(labelled, "pred"), frame_points(labelled, "gt"), labelled["mm_per_px"].to_numpy()))
+        cropped = labelled[labelled["roi_w"] > 0]
+        if len(cropped):
+            boxes = cropped[["roi_x", "roi_y", "roi_w", "roi_h"]].to_numpy()
+            metrics["roi_hit_rate"] = roi_hit_rate(frame_points(cropped, "gt", full_frame=True), boxes)
     metrics["n_frames"] = float(len(frames))
     if (frames["sequence"] != "").any():
         from benchbench.metrics.sequence import sequence_metrics

@@ -27,8 +27,11 @@ class SweepProgress(Callback):
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         """Open the bar with the size of the sweep."""
-        total = sweep_size(list(config.hydra.overrides.task))
-        self.bar = tqdm(total=total, desc="sweep", unit="run", position=1)
+        params = config.hydra.sweeper.get("params") or {}
+        # Command-line overrides win over an experiment's sweeper params for the same key.
+        overrides = dict(override.split("=", 1) for override in config.hydra.overrides.task if "=" in override)
+        total = sweep_size([f"{k}={v}" for k, v in {**params, **overrides}.items()])
+        self.bar = tqdm(total=total, desc="sweep", unit="run")
 
     def on_job_end(self, config: DictConfig, job_return: Any, **kwargs: Any) -> None:
         """Advance the bar and show the tally of statuses."""

@@ -26,7 +26,7 @@ def edge_image(shift: int = 0) -> np.ndarray:
     a, b, c = (x + shift for x in EDGE_XS)
     image[:, a:b] = 110  # wheel flange face
     image[:, b:c] = 220  # rail head
-    image[:, c:] = 150   # field side
+    image[:, c:] = 60    # field side, close to the left so that a roll adds no strong edge
     return image
 
 

@@ -88,14 +88,16 @@ def test_unknown_name_is_one_line_listing_names(plugin_python, tmp_path):
 
 def test_sweep_runs_the_cross_product_and_records_failures(plugin_python, labelme_root, tmp_path):
     out = tmp_path / "results"
-    args = [*EXAMPLE, *data_args(labelme_root, out), "-m", "tracker.shift_x=0,3", "corruption.severity=1,2"]
+    args = [*data_args(labelme_root, out), "detector=example_edges", "-m", "tracker=example_shift,none",
+            "corruption=example_roll,none"]
     result = run_benchbench(plugin_python, *args, cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     done = records(out)
     assert len(done) == 4
-    assert {(r["config"]["tracker"]["shift_x"], r["config"]["corruption"]["severity"]) for r in done} == {
-        (0, 1), (0, 2), (3, 1), (3, 2)
+    assert {(r["axes"]["tracker"], r["axes"]["corruption"]) for r in done} == {
+        ("example_shift", "example_roll"), ("example_shift", "none"), ("none", "example_roll"), ("none", "none")
     }
+    assert all(r["status"] == "ok" and r["metrics"]["bin_0_1.mean3"] == 1.0 for r in done)
     # a failing run is recorded and the others go on
     missing = tmp_path / "does_not_exist"
     result = run_benchbench(plugin_python, *EXAMPLE, *data_args(labelme_root, out), "-m",

@@ -1,0 +1,12 @@
+# @package _global_
+# Tab. 4 of the paper: implausible detections on the six synthetic sequences, LightPointNet
+# against the classical baseline, with the rule engine and the Kalman tracker.
+#   python -m benchbench -m experiment=tab4
+defaults:
+  - override /dataset: synthetic_sequences
+
+hydra:
+  sweeper:
+    params:
+      detector: lightpointnet,template_line
+      tracker: rule_engine,kalman,none
