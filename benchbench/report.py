@@ -9,6 +9,7 @@ from typing import Any, Iterable
 
 import pandas as pd
 
+from benchbench.metrics.bins import BIN_NAMES
 from benchbench.results import iter_record_files, read_record
 
 DEFAULT_BY: tuple[str, ...] = ("detector", "tracker", "corruption")
@@ -125,15 +126,16 @@ def _latex_float(value: float) -> str:
     return f"{value:.4g}"
 
 
-def bins_figure(table: pd.DataFrame, point: str, path: Path) -> Path | None:
-    """Stacked bars of the x-error bins of one point (or mean3) per row, like Fig. 9 and 13."""
+def bins_figure(frame: pd.DataFrame, by: list[str], point: str, path: Path) -> Path | None:
+    """Stacked bars of the x-error bins of one point (or mean3) per row, like Fig. 9 and 13; None if no bins."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    columns = [f"{b}.{point}" for b in ("bin_0_1", "bin_1_5", "bin_5_20", "bin_gt_20")]
-    if not set(columns) <= set(table.columns) or table[columns].isna().all().all():
+    columns = [f"{b}.{point}" for b in BIN_NAMES]
+    table = make_table(frame, by, columns)
+    if table[columns].isna().all().all():
         return None
     labels = [" / ".join(map(str, idx)) if isinstance(idx, tuple) else str(idx) for idx in table.index]
     fig, ax = plt.subplots(figsize=(max(6, 0.9 * len(labels) + 2), 4))
@@ -181,7 +183,7 @@ def main(argv: list[str] | None = None) -> int:
     written = write_tables(table, out)
     if not args.no_figures:
         for point in ("mean3", "P_w", "P_r1"):
-            written.extend(p for p in [bins_figure(table, point, out / f"bins_{point}.png")] if p)
+            written.extend(p for p in [bins_figure(frame, _split(args.by), point, out / f"bins_{point}.png")] if p)
     print(to_markdown(table))
     print("\nwrote " + ", ".join(map(str, written)))
     return 0

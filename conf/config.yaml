@@ -21,6 +21,7 @@ hydra:
     dir: ${output.dir}/runs/${now:%Y-%m-%d_%H-%M-%S}_sweep
     subdir: ${hydra.job.num}_${detector.name}_${tracker.name}_${corruption.name}
   job:
+    name: benchbench
     chdir: false
   callbacks:
     sweep_progress:
