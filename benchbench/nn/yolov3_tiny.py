@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 import torch
 import torch.nn.functional as F
@@ -70,6 +71,11 @@ DEFAULT_ANCHORS: tuple[tuple[float, float], ...] = (
 """YOLOv3-tiny's anchors (w, h) in pixels of the 416×416 input; a trained checkpoint stores its own."""
 
 
+def resize_frame(image: np.ndarray, size: int = INPUT_SIZE) -> np.ndarray:
+    """A full RGB frame resized to the network's size×size input (aspect ratio not kept, as in the paper)."""
+    return cv2.resize(image, (size, size), interpolation=cv2.INTER_AREA)
+
+
 class _SamePadMaxPool(nn.Module):
     """2×2 max pool of stride 1 that keeps the size (Darknet pads right and bottom)."""
 
@@ -85,6 +91,10 @@ def _conv(cin: int, layer: Layer) -> nn.Module:
     """Conv (+ batch norm + leaky ReLU 0.1 unless linear) of one table row."""
     conv = nn.Conv2d(cin, layer.filters, layer.size, layer.stride, layer.size // 2, bias=layer.linear)
     if layer.linear:
+        # Objectness starts near 0.01 so that the background cells do not swamp the first steps.
+        with torch.no_grad():
+            conv.bias.zero_()
+            conv.bias[4 :: 5 + NUM_CLASSES] = -4.6
         return conv
     return nn.Sequential(conv, nn.BatchNorm2d(layer.filters), nn.LeakyReLU(0.1, inplace=True))
 
