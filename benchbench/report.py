@@ -145,6 +145,7 @@ def bins_figure(frame: pd.DataFrame, by: list[str], point: str, path: Path) -> P
         ax.bar(labels, values, bottom=bottom, label=name, color=colour)
         bottom = bottom + values
     ax.set_ylabel(f"share of {point} x-errors [%]")
+    ax.set_xlabel(" / ".join(by))
     ax.set_ylim(0, 100)
     ax.legend(loc="upper right", fontsize=8)
     ax.tick_params(axis="x", labelrotation=30, labelsize=8)
