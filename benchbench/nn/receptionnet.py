@@ -10,6 +10,11 @@ from benchbench.nn.decode import IntegralDecoder
 from benchbench.nn.layers import conv_bn_act
 
 
+DECONV_WIDTH = 312
+"""Channels of the 4×4/4 transposed conv. The public code's exact widths are not in the paper;
+this one brings the network to Tab. 5's 5.97 M parameters (within 0.4%)."""
+
+
 class InceptionV4Stem(nn.Module):
     """Szegedy et al.'s Inception-v4 stem with valid padding: 3×256×256 → 384×29×29."""
 
@@ -78,7 +83,7 @@ class ReceptionBlock(nn.Module):
 class ReceptionNet(nn.Module):
     """Stem → 3×3/2 conv to 512×16×16 → reception block → deconv 4×4/4 → 1×1 to 3 heatmaps → soft-argmax."""
 
-    def __init__(self, points: int = 3, width: int = 512, deconv_width: int = 256) -> None:
+    def __init__(self, points: int = 3, width: int = 512, deconv_width: int = DECONV_WIDTH) -> None:
         super().__init__()
         self.stem = InceptionV4Stem()
         self.reduce = conv_bn_act(384, width, 3, 2, padding=2)

@@ -1,0 +1,153 @@
+"""The one LearnedDetector behind every CNN plugin: weights resolution, preprocessing, predict.
+
+A plugin (plugins/detectors/<name>.py) only names its network class, its options and its
+training objective; everything else is here.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, ClassVar
+
+import cv2
+import numpy as np
+import torch
+from torch import nn
+
+from benchbench.checkpoints import file_sha256, load_into
+from benchbench.contracts import LearnedDetector, PluginConfig
+
+REPO = Path(__file__).resolve().parents[2]
+SHIPPED_WEIGHTS = REPO / "plugins" / "detectors" / "weights"
+"""Weights that ship with the repository, one <detector>.pt each."""
+
+MEAN = np.array([0.485, 0.456, 0.406], dtype=np.float32)
+STD = np.array([0.229, 0.224, 0.225], dtype=np.float32)
+"""Per-channel input normalisation (ImageNet statistics); part of what the weights were trained on."""
+
+
+def cache_dir() -> Path:
+    """The folder for generated data and trained checkpoints: $BENCHBENCH_CACHE, else <repo>/cache."""
+    return Path(os.environ.get("BENCHBENCH_CACHE", REPO / "cache"))
+
+
+def trained_dir(detector: str) -> Path:
+    """Where `python -m benchbench.train detector=<name>` writes its checkpoints by default."""
+    return cache_dir() / "train" / detector
+
+
+def to_input(images: np.ndarray) -> np.ndarray:
+    """uint8 N×H×W×3 RGB -> float32 N×3×H×W, scaled to [0, 1] and normalised per channel."""
+    scaled = (np.asarray(images, dtype=np.float32) / 255.0 - MEAN) / STD
+    return np.ascontiguousarray(scaled.transpose(0, 3, 1, 2))
+
+
+class MissingWeights(RuntimeError):
+    """A learned detector asked for without any weights; the message says how to train it."""
+
+
+@dataclass
+class LearnedDetectorConfig(PluginConfig):
+    """Options shared by every CNN detector."""
+
+    weights: str = ""
+    """Checkpoint to load; empty: the shipped weights, else the last `benchbench.train` result in the cache."""
+    auto_train: bool = False
+    """Train (profile=full) when no weights are found, instead of failing."""
+    device: str = "cpu"
+    channels_last: bool = True
+    """NHWC memory layout (faster convolutions on CPU)."""
+    batch_size: int = 16
+    """Images per forward pass in predict()."""
+
+
+class TorchPointDetector(LearnedDetector):
+    """A CNN whose forward returns (N, 3, 2) points; subclasses set `network_class` and `objective`."""
+
+    Config: ClassVar[type[PluginConfig]] = LearnedDetectorConfig
+    network_class: ClassVar[type[nn.Module]]
+    objective: ClassVar[str] = "integral"
+    """How benchbench.train trains it: 'integral' (L1 on points), 'heatmap' (MSE), 'blazepose' (two stages)."""
+    train_estimate: ClassVar[str] = ""
+    """About how long `profile=full` training takes on the project's 2-core machine."""
+
+    def __init__(self, config: LearnedDetectorConfig) -> None:
+        super().__init__(config)
+        self.weights_path = self.resolve_weights()
+        self._net = self.build_network(config)
+        self.checkpoint = load_into(self._net, self.weights_path, (3, *self.input_size[::-1]))
+        self._net.eval().to(config.device)
+        if config.channels_last:
+            self._net.to(memory_format=torch.channels_last)
+
+    @classmethod
+    def network_options(cls, config: LearnedDetectorConfig) -> dict[str, Any]:
+        """Keyword arguments of the network class: the config fields beyond the shared ones."""
+        shared = set(LearnedDetectorConfig.__dataclass_fields__)
+        return {k: v for k, v in asdict(config).items() if k not in shared}
+
+    @classmethod
+    def build_network(cls, config: LearnedDetectorConfig) -> nn.Module:
+        """A freshly initialised network with this config's options."""
+        return cls.network_class(**cls.network_options(config))
+
+    def train_command(self) -> str:
+        """The command that trains this detector's default weights."""
+        return f"python -m benchbench.train detector={self.config.name}"
+
+    def resolve_weights(self) -> Path:
+        """The checkpoint to load: config.weights, shipped, last trained, or trained now (auto_train)."""
+        name = self.config.name
+        if self.config.weights:
+            return Path(self.config.weights).expanduser()
+        for candidate in (SHIPPED_WEIGHTS / f"{name}.pt", trained_dir(name) / "best.pt"):
+            if candidate.is_file():
+                return candidate
+        if self.config.auto_train:
+            from benchbench.train import train_detector
+
+            return train_detector(name, profile="full")
+        raise MissingWeights(
+            f"detector {name!r} has no trained weights: train them with `{self.train_command()}` "
+            f"({self.train_estimate} on this machine), or pass detector.weights=PATH, "
+            f"or set detector.auto_train=true"
+        )
+
+    def fingerprint(self) -> str:
+        """sha256 of the weights file."""
+        return file_sha256(self.weights_path)
+
+    def network(self) -> nn.Module:
+        return self._net
+
+    def preprocess(self, images: np.ndarray) -> np.ndarray:
+        """uint8 N×H×W×3 RGB at the input size -> float32 N×3×H×W, normalised."""
+        images = np.asarray(images)
+        if images.ndim != 4 or images.shape[1:3] != tuple(self.input_size[::-1]) or images.shape[3] != 3:
+            raise ValueError(f"{self.config.name} takes N×{self.input_size[1]}×{self.input_size[0]}×3 images, got {images.shape}")
+        return to_input(images)
+
+    def predict(self, images: np.ndarray) -> np.ndarray:
+        """N×H×W×3 uint8 images (any size; resized to the input) -> N×3×2 points in their pixels."""
+        images = np.asarray(images)
+        height, width = images.shape[1:3]
+        target = tuple(self.input_size)
+        if (width, height) != target:
+            images = np.stack([cv2.resize(im, target, interpolation=cv2.INTER_AREA) for im in images])
+        out = []
+        with torch.inference_mode():
+            for start in range(0, len(images), self.config.batch_size):
+                batch = torch.from_numpy(self.preprocess(images[start : start + self.config.batch_size]))
+                batch = batch.to(self.config.device)
+                if self.config.channels_last:
+                    batch = batch.contiguous(memory_format=torch.channels_last)
+                out.append(self._net(batch).float().cpu().numpy())
+        points = np.concatenate(out).astype(np.float32) if out else np.zeros((0, 3, 2), np.float32)
+        if (width, height) != target:
+            # Pixel centres: x_in + 0.5 scales with the image, not x_in.
+            scale = np.array([width / target[0], height / target[1]], dtype=np.float32)
+            points = (points + 0.5) * scale - 0.5
+        return points
+

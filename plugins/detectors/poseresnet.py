@@ -1,0 +1,21 @@
+"""`detector=poseresnet`: PoseResNet-50 SimpleBaseline, heatmap MSE, argmax decoding."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from benchbench.nn.detector import LearnedDetectorConfig, TorchPointDetector
+from benchbench.nn.poseresnet import PoseResNet
+
+
+class PoseResNetDetector(TorchPointDetector):
+    """ResNet-50 trunk, three deconv blocks, argmax of the heatmaps (quantised to 4 px)."""
+
+    @dataclass
+    class Config(LearnedDetectorConfig):
+        deconv_width: int = 256
+        """Channels of the three 4×4/2 transposed convs (SimpleBaseline: 256)."""
+
+    network_class = PoseResNet
+    objective = "heatmap"
+    train_estimate = "about 7 h"
