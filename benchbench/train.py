@@ -428,6 +428,7 @@ Options (Hydra overrides):
 
 Examples:
   python -m benchbench.train detector=lightpointnet
+  python -m benchbench.train roi=yolov3_tiny epochs=12      (RoI calibration: benchbench.train_roi --help)
   python -m benchbench.train detector=poseresnet profile=quick out=/tmp/prn
   python -m benchbench.train detector=lightpointnet dataset=labelme dataset.root=/data/wheel
 """
@@ -436,6 +437,11 @@ Examples:
 def main(argv: list[str] | None = None) -> int:
     """Parse Hydra-style overrides, train, and print where the best checkpoint is."""
     args = list(sys.argv[1:] if argv is None else argv)
+    if any(a.startswith("roi=") for a in args):
+        # RoI locators train in their own loop (boxes on full frames, not points on crops).
+        from benchbench.train_roi import main as train_roi_main
+
+        return train_roi_main(args)
     if "-h" in args or "--help" in args:
         print(HELP)
         return 0
