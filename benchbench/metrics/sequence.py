@@ -1,0 +1,169 @@
+"""Metrics of tracked sequences: implausibility (Tab. 4), tracker verdicts, displacement error in mm.
+
+Input is the runner's per-frame table (benchbench.frames): one row per frame with `sequence`,
+`frame`, `time_s`, `fps`, `mm_per_px`, `corner_case` ("" outside marked intervals), the point
+columns of `gt` (NaN where unlabelled), `raw` (the detector) and `pred` (the tracker), `verdict`
+and `fired_rules`. Names are flat (DESIGN.md); `<name>@<sequence>` is the same metric on one sequence.
+
+- implausible_rate (and .rule1 … .rule5): share of frames whose RAW detection breaks a rule at
+  TH0, counted as the paper's Tab. 4 counts it: by the rule engine run on the raw detections (so a
+  frame after an outlier is compared with the last plausible frame, not with the outlier). The
+  total also counts detections that are not finite. It does not depend on the run's tracker.
+- corrected_rate, inherited_rate: shares of the run's tracker verdicts.
+- disp_rmse_mm, disp_max_mm: RMSE and maximum of |D_pred − D_gt| over labelled frames, D in mm;
+  `.raw` the same for the detector's points; `.corner` / `.normal` inside / outside corner cases.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from benchbench.contracts import Calibration
+from benchbench.frames import frame_points
+from benchbench.keypoints import displacement_mm
+from benchbench.metrics.plausibility import NONFINITE, RULES, PlausibilityConfig, RuleEngine
+
+RULE_FLAGS: tuple[str, ...] = tuple(f"implausible.{rule}" for rule in RULES)
+
+
+def plausibility_config(th: Any = None) -> PlausibilityConfig:
+    """A PlausibilityConfig from None (defaults), itself, or anything with some of its fields (a tracker config)."""
+    if th is None or type(th) is PlausibilityConfig:
+        return th or PlausibilityConfig()
+    getter = th.get if isinstance(th, dict) else lambda key, default: getattr(th, key, default)
+    defaults = PlausibilityConfig()
+    values = {f.name: getter(f.name, getattr(defaults, f.name)) for f in dataclasses.fields(PlausibilityConfig)}
+    values["rules"] = list(values["rules"])
+    return PlausibilityConfig(**values)
+
+
+def read_frames(path: str | Path) -> pd.DataFrame:
+    """A per-frame table from CSV or Parquet, with empty text columns as "" (not NaN)."""
+    path = Path(path)
+    frames = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path, keep_default_na=True)
+    for column in ("sequence", "corner_case", "verdict", "fired_rules"):
+        if column in frames:
+            frames[column] = frames[column].fillna("").astype(str)
+    return frames
+
+
+def text_column(frames: pd.DataFrame, column: str) -> np.ndarray:
+    """A text column as a str array ("" where missing or NaN)."""
+    if column not in frames:
+        return np.full(len(frames), "", dtype=object)
+    return frames[column].fillna("").astype(str).to_numpy()
+
+
+def replay_rules(raw: np.ndarray, times: np.ndarray, mm_per_px: float, fps: float, config: PlausibilityConfig) -> np.ndarray:
+    """(N, 6) bool per frame of one sequence: implausible in total, then rule1 … rule5 at TH0."""
+    engine = RuleEngine(config)
+    engine.reset(mm_per_px, fps)
+    flags = np.zeros((len(raw), 1 + len(RULES)), dtype=bool)
+    for k, (points, t) in enumerate(zip(raw.tolist(), times.tolist())):
+        rejected = engine.step(points, t)[1].rejected
+        if rejected:
+            flags[k, 0] = True
+            for rule in rejected:
+                if rule != NONFINITE:
+                    flags[k, 1 + RULES.index(rule)] = True
+    return flags
+
+
+def displacements(frames: pd.DataFrame) -> pd.DataFrame:
+    """Per frame D in mm of the ground truth, the detection and the tracker: D_gt_mm, D_raw_mm, D_pred_mm."""
+    scale = frames["mm_per_px"].to_numpy(dtype=np.float64)
+    return pd.DataFrame(
+        {f"D_{prefix}_mm": displacement_mm(frame_points(frames, prefix), 1.0) * scale for prefix in ("gt", "raw", "pred")},
+        index=frames.index,
+    )
+
+
+def frame_evaluation(frames: pd.DataFrame, th: Any = None) -> pd.DataFrame:
+    """Per frame: D in mm of gt/raw/pred, their errors, the corner flag and the implausibility flags."""
+    config = plausibility_config(th)
+    scale = frames["mm_per_px"].to_numpy(dtype=np.float64)
+    d = displacements(frames)
+    sequence = text_column(frames, "sequence")
+    flags = np.zeros((len(frames), 1 + len(RULES)), dtype=bool)
+    times = frames["time_s"].to_numpy(dtype=np.float64)
+    raw = frame_points(frames, "raw")
+    for name in pd.unique(sequence[sequence != ""]):
+        rows = np.flatnonzero(sequence == name)
+        rows = rows[np.argsort(frames["frame"].to_numpy()[rows], kind="stable")]
+        fps = float(frames["fps"].iloc[rows[0]])
+        fps = fps if np.isfinite(fps) and fps > 0 else Calibration(mm_per_px=1.0).fps
+        flags[rows] = replay_rules(raw[rows], times[rows], float(scale[rows[0]]), fps, config)
+    evaluation = pd.DataFrame(
+        {
+            "sequence": sequence,
+            "corner": text_column(frames, "corner_case") != "",
+            "verdict": text_column(frames, "verdict"),
+            "err_mm": d["D_pred_mm"] - d["D_gt_mm"],
+            "err_mm.raw": d["D_raw_mm"] - d["D_gt_mm"],
+            "implausible": flags[:, 0],
+        },
+        index=frames.index,
+    )
+    evaluation = pd.concat([d, evaluation], axis=1)
+    for k, column in enumerate(RULE_FLAGS):
+        evaluation[column] = flags[:, 1 + k]
+    return evaluation
+
+
+def error_stats(errors: np.ndarray, suffix: str) -> dict[str, float]:
+    """disp_rmse_mm / disp_max_mm with a suffix, over the finite errors; empty if there are none."""
+    errors = errors[np.isfinite(errors)]
+    if errors.size == 0:
+        return {}
+    return {
+        f"disp_rmse_mm{suffix}": float(np.sqrt(np.mean(errors**2))),
+        f"disp_max_mm{suffix}": float(np.max(np.abs(errors))),
+    }
+
+
+def summarize(evaluation: pd.DataFrame) -> dict[str, float]:
+    """The flat metrics of a set of evaluated frames (frame_evaluation rows)."""
+    metrics: dict[str, float] = {}
+    in_sequence = evaluation["sequence"].to_numpy() != ""
+    if in_sequence.any():
+        flags = evaluation[in_sequence]
+        metrics["implausible_count"] = float(flags["implausible"].sum())
+        metrics["implausible_rate"] = float(flags["implausible"].mean())
+        for rule, column in zip(RULES, RULE_FLAGS):
+            metrics[f"implausible_rate.{rule}"] = float(flags[column].mean())
+    if len(evaluation):
+        verdict = evaluation["verdict"].to_numpy()
+        metrics["corrected_rate"] = float(np.mean(verdict == "corrected"))
+        metrics["inherited_rate"] = float(np.mean(verdict == "inherited"))
+    corner = evaluation["corner"].to_numpy()
+    for column, suffix in (("err_mm", ""), ("err_mm.raw", ".raw")):
+        errors = evaluation[column].to_numpy()
+        metrics.update(error_stats(errors, suffix))
+        metrics.update(error_stats(errors[corner], f"{suffix}.corner"))
+        metrics.update(error_stats(errors[~corner], f"{suffix}.normal"))
+    return metrics
+
+
+def sequence_metrics(frames: pd.DataFrame, th: Any = None) -> dict[str, float]:
+    """The sequence metrics of a run over all frames, and `<name>@<sequence>` for each sequence."""
+    evaluation = frame_evaluation(frames, th)
+    metrics = summarize(evaluation)
+    for name, group in evaluation.groupby("sequence", sort=False):
+        if name:
+            metrics[f"n_frames@{name}"] = float(len(group))
+            metrics.update({f"{key}@{name}": value for key, value in summarize(group).items()})
+    return metrics
+
+
+def implausibility_table(metrics: dict[str, float]) -> pd.DataFrame:
+    """Tab. 4 of the paper from a run's metrics: per sequence frames, implausible count and rate, by rule."""
+    names = sorted({key.split("@", 1)[1] for key in metrics if key.startswith("n_frames@")})
+    columns = ["n_frames", "implausible_count", "implausible_rate"] + [f"implausible_rate.{r}" for r in RULES]
+    columns += ["corrected_rate", "inherited_rate", "disp_rmse_mm", "disp_rmse_mm.raw"]
+    rows = [{column: metrics.get(f"{column}@{name}", np.nan) for column in columns} for name in names]
+    return pd.DataFrame(rows, index=pd.Index(names, name="sequence"), columns=columns)

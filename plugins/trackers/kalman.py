@@ -1,0 +1,213 @@
+"""The `kalman` tracker: constant-velocity Kalman filters on the points, with the rules of Tab. 3 as gates.
+
+The rule engine passes small jitter through untouched (the paper's Fig. 11). Here each frame's
+detection updates independent constant-velocity Kalman filters on six channels chosen so that
+the displacement has a filter of its own and what is rigid is estimated as rigid: the wheel point
+relative to the rail-head centre (D = that + width/2), the rail-head centre (x_r1 + x_r2)/2, the
+rail-head width x_r2 − x_r1 (nearly constant: small process noise, so D gains from it) and the
+three y coordinates. (The first two channels share the centre's measurement noise; filtering
+them independently ignores that correlation, which costs a little optimality, not correctness.)
+
+Gates: a detection that breaks a rule at TH0 is not used (the frame is "inherited": its points
+are the filter's prediction, whose velocity fades while coasting), one between TH1 and TH0 is used
+with inflated measurement noise ("corrected"). Outliers below TH0 are caught by an innovation gate
+on the lateral channels, which lets a detection through as real motion once it persists for
+`gate_reacquire_frames` frames. Because the measurement noise is the detector's jitter, the gain
+stays high enough that a real lateral step of a few mm is followed within two or three frames
+(tests/test_trackers_kalman.py checks the step response).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from benchbench.contracts import Calibration, PluginConfig, Tracker, TrackStep
+from benchbench.metrics.plausibility import (
+    ACCEPTED,
+    NONFINITE_CHECK,
+    PlausibilityConfig,
+    Reference,
+    RuleCheck,
+    Rules,
+    frame_interval,
+    is_finite,
+)
+
+GATE = "gate"
+"""Fired-rule name of a detection rejected by the innovation gate."""
+LATERAL_CHANNELS = (0, 1, 2)
+"""Channels the innovation gate watches: wheel relative to rail, rail-head centre, width."""
+
+
+class ConstantVelocity:
+    """A 1-D constant-velocity Kalman filter with white-noise acceleration, on plain floats."""
+
+    __slots__ = ("accel_var", "position", "velocity", "p00", "p01", "p11")
+
+    def __init__(self, accel_var: float, position: float, position_var: float, velocity_var: float) -> None:
+        self.accel_var = accel_var
+        self.position = position
+        self.velocity = 0.0
+        self.p00, self.p01, self.p11 = position_var, 0.0, velocity_var
+
+    def predict(self, dt: float) -> None:
+        """Advance the state by dt seconds."""
+        q = self.accel_var
+        dt2 = dt * dt
+        self.position += self.velocity * dt
+        p00, p01, p11 = self.p00, self.p01, self.p11
+        self.p00 = p00 + 2.0 * dt * p01 + dt2 * p11 + 0.25 * q * dt2 * dt2
+        self.p01 = p01 + dt * p11 + 0.5 * q * dt2 * dt
+        self.p11 = p11 + q * dt2
+
+    def update(self, measurement: float, measurement_var: float) -> None:
+        """Fuse one measurement of the position."""
+        p00, p01 = self.p00, self.p01
+        s = p00 + measurement_var
+        k0, k1 = p00 / s, p01 / s
+        innovation = measurement - self.position
+        self.position += k0 * innovation
+        self.velocity += k1 * innovation
+        self.p00 = (1.0 - k0) * p00
+        self.p01 = (1.0 - k0) * p01
+        self.p11 -= k1 * p01
+
+
+def to_channels(points: list[list[float]]) -> tuple[float, ...]:
+    """Wheel relative to the rail-head centre, rail-head centre, width, y_w, y_r1, y_r2 of a point list."""
+    (xw, yw), (x1, y1), (x2, y2) = points
+    centre = 0.5 * (x1 + x2)
+    return (xw - centre, centre, x2 - x1, yw, y1, y2)
+
+
+def from_channels(c: tuple[float, ...]) -> list[list[float]]:
+    """The point list of channel values (inverse of to_channels)."""
+    half = 0.5 * c[2]
+    return [[c[1] + c[0], c[3]], [c[1] - half, c[4]], [c[1] + half, c[5]]]
+
+
+class KalmanTracker(Tracker):
+    """Smooths the points with Kalman filters whose updates are gated by the rules of Tab. 3."""
+
+    @dataclass
+    class Config(PluginConfig, PlausibilityConfig):
+        """Gates (PlausibilityConfig) and the filters' noise levels, in mm."""
+
+        meas_sigma_mm: float = 0.8
+        """Standard deviation of one point coordinate's detection jitter."""
+        displacement_accel_sigma_mm_s2: float = 400.0
+        """Acceleration noise of the wheel relative to the rail (the measured displacement)."""
+        rail_accel_sigma_mm_s2: float = 400.0
+        """Acceleration noise of the rail-head centre in the image (the camera's motion over the rail)."""
+        width_accel_sigma_mm_s2: float = 20.0
+        """Acceleration noise of the rail-head width in the image (wear, perspective: nearly constant)."""
+        y_accel_sigma_mm_s2: float = 400.0
+        """Vertical acceleration noise of the points (vibration, wheel bounce)."""
+        corrected_noise_factor: float = 4.0
+        """Measurement variance × this for a detection between TH1 and TH0."""
+        coast_velocity_keep: float = 0.5
+        """Share of the velocity kept per rejected frame: a long gap is bridged by holding, not extrapolating."""
+        gate_sigma: float = 3.5
+        """Innovation gate in standard deviations on the lateral channels (0: off); catches outliers under TH0."""
+        gate_reacquire_frames: int = 2
+        """Gated frames in a row after which the detection is taken as real motion and followed."""
+        initial_velocity_sigma_mm_s: float = 100.0
+        """Uncertainty of the velocity at a sequence's first frame."""
+
+    def __init__(self, config: Config) -> None:
+        super().__init__(config)
+        self.rules = Rules(config)
+        self.reset(Calibration(mm_per_px=1.0))
+
+    def reset(self, calibration: Calibration) -> None:
+        """Start a sequence: filters are created on its first finite detection."""
+        cfg = self.config
+        self.mm_per_px = calibration.mm_per_px
+        self.fps = calibration.fps
+        self.reference = None if calibration.reference is None else Reference.of(
+            np.asarray(calibration.reference, dtype=np.float64).tolist()
+        )
+        px2 = 1.0 / (calibration.mm_per_px * calibration.mm_per_px)
+        r = cfg.meas_sigma_mm * cfg.meas_sigma_mm * px2
+        # Measurement variance per channel: centre = mean of two points, width = difference of two.
+        self.meas_var = (1.5 * r, 0.5 * r, 2.0 * r, r, r, r)
+        self.accel_var = tuple(
+            s * s * px2
+            for s in (cfg.displacement_accel_sigma_mm_s2, cfg.rail_accel_sigma_mm_s2, cfg.width_accel_sigma_mm_s2)
+            + (cfg.y_accel_sigma_mm_s2,) * 3
+        )
+        self.velocity_var = cfg.initial_velocity_sigma_mm_s ** 2 * px2
+        self.filters: list[ConstantVelocity] = []
+        self.previous: list[list[float]] | None = None
+        self.t_previous: float | None = None
+        self.since_measured = 0.0
+        self.gated_run = 0
+
+    def update(self, points: np.ndarray, t: float) -> TrackStep:
+        """This frame's filtered points, with the verdict of the gates and the rules that fired."""
+        detection = np.asarray(points, dtype=np.float64).reshape(3, 2).tolist()
+        interval = frame_interval(t, self.t_previous, self.fps)
+        self.t_previous = t
+        if not self.filters:
+            if not is_finite(detection):
+                return TrackStep(points=np.array(detection, dtype=np.float32), verdict=NONFINITE_CHECK.verdict, fired_rules=NONFINITE_CHECK.fired)
+            self.start(detection)
+            return TrackStep(points=np.array(detection, dtype=np.float32), verdict=ACCEPTED.verdict)
+        self.since_measured += interval
+        check = NONFINITE_CHECK if not is_finite(detection) else self.rules.check(
+            self.previous, detection, self.reference, self.mm_per_px, self.since_measured
+        )
+        for f in self.filters:
+            f.predict(interval)
+        if not check.rejected:
+            channels = to_channels(detection)
+            factor = self.config.corrected_noise_factor if check.corrected else 1.0
+            if self.gated(channels, factor):
+                check = RuleCheck(corrected=check.corrected, rejected=(GATE,))
+            else:
+                for f, z, r in zip(self.filters, channels, self.meas_var):
+                    f.update(z, r * factor)
+                self.since_measured = 0.0
+        if check.rejected:
+            keep = self.config.coast_velocity_keep
+            for f in self.filters:
+                f.velocity *= keep
+        self.previous = from_channels(tuple(f.position for f in self.filters))
+        return TrackStep(points=np.array(self.previous, dtype=np.float32), verdict=check.verdict, fired_rules=check.fired)
+
+    def gated(self, channels: tuple[float, ...], factor: float) -> bool:
+        """True if a lateral channel's innovation is beyond the gate (the frame is rejected).
+
+        After `gate_reacquire_frames` gated frames in a row the detection is taken as real motion:
+        the gated channels restart at it, and the frame is not rejected.
+        """
+        limit = self.config.gate_sigma
+        if limit <= 0:
+            return False
+        outside = [
+            k for k in LATERAL_CHANNELS
+            if (channels[k] - self.filters[k].position) ** 2 > limit * limit * (self.filters[k].p00 + self.meas_var[k] * factor)
+        ]
+        if not outside:
+            self.gated_run = 0
+            return False
+        if self.gated_run < self.config.gate_reacquire_frames:
+            self.gated_run += 1
+            return True
+        for k in outside:
+            self.filters[k] = ConstantVelocity(self.accel_var[k], channels[k], self.meas_var[k], self.velocity_var)
+        self.gated_run = 0
+        return False
+
+    def start(self, detection: list[list[float]]) -> None:
+        """Create the filters at the first detection (reference from it unless calibrated)."""
+        if self.reference is None:
+            self.reference = Reference.of(detection)
+        self.filters = [
+            ConstantVelocity(q, z, r, self.velocity_var)
+            for q, z, r in zip(self.accel_var, to_channels(detection), self.meas_var)
+        ]
+        self.previous = detection
+        self.since_measured = 0.0
