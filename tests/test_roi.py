@@ -134,3 +134,47 @@ def test_shipped_weights_are_small_and_give_a_crop_box_inside_the_frame() -> Non
     frame = np.random.default_rng(0).integers(0, 255, (1080, 1920, 3), dtype=np.uint8)
     x, y, w, h = roi.box(Sample(frame, None, SampleMeta(source="noise", mm_per_px=0.78)))
     assert (w, h) == (256, 256) and 0 <= x <= 1920 - 256 and 0 <= y <= 1080 - 256
+
+
+def drawn_frames(n: int, seed: int) -> dict[str, np.ndarray]:
+    """Full frames resized to 416 with a dark wheel above a bright rail head at random places, and their points."""
+    import cv2
+
+    from benchbench.nn.yolov3_tiny import resize_frame
+
+    rng = np.random.default_rng(seed)
+    images, points = [], []
+    for _ in range(n):
+        frame = rng.integers(60, 120, (1080, 1920, 3), dtype=np.uint8)
+        cx, cy = rng.uniform(400, 1500), rng.uniform(380, 780)
+        cv2.rectangle(frame, (int(cx - 10), int(cy)), (int(cx + 80), 1079), (215, 215, 215), -1)
+        cv2.circle(frame, (int(cx + 20), int(cy - 200)), 200, (25, 25, 25), -1)
+        points.append([[cx - 5, cy - 5], [cx - 10, cy + 20], [cx + 80, cy + 20]])
+        images.append(resize_frame(frame))
+    return {"images": np.stack(images), "keypoints": np.float32(points), "frame_wh": np.tile(np.float32([1920, 1080]), (n, 1))}
+
+
+@pytest.mark.slow
+def test_training_learns_drawn_contact_areas_and_resumes(tmp_path, monkeypatch) -> None:
+    import benchbench.train_roi as train_roi
+
+    splits = {"train": drawn_frames(48, seed=0), "val": drawn_frames(16, seed=1)}
+    monkeypatch.setattr(train_roi, "cached_split", lambda config, split: splits[split])
+    config = train_roi.parse([f"run_dir={tmp_path}", f"export={tmp_path / 'w.pt'}", "epochs=5", "batch=8"])
+    result = train_roi.train(config)
+    assert result["best_val_hit_rate"] >= 0.9
+    roi = build_plugin("roi", {"name": "yolov3_tiny", "weights": str(tmp_path / "w.pt")})
+    assert roi.fingerprint()
+    again = train_roi.train(config)
+    assert again["history"] == result["history"]  # resumed at the end: nothing retrained
+
+
+@pytest.mark.slow
+def test_shipped_weights_hit_99_percent_of_synthetic_test_frames() -> None:
+    dataset = build_plugin("dataset", {"name": "synthetic_stills", "split": "test", "kind": "full"})
+    roi = build_plugin("roi", {"name": "yolov3_tiny"})
+    points, boxes = [], []
+    for sample in dataset:
+        points.append(sample.keypoints)
+        boxes.append(roi.box(sample))
+    assert roi_hit_rate(np.stack(points), np.asarray(boxes)) >= 0.99

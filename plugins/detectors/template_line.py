@@ -95,6 +95,8 @@ class TemplateLineDetector(Detector):
         """Side of the square flange template, px."""
         blur_ksize: int = 5
         """Gaussian blur before Canny (odd; 1 = none)."""
+        stretch_percentile: float = 1.0
+        """Grey levels are stretched from this percentile to its complement before Canny (0: off)."""
         canny_low: float = 30.0
         canny_high: float = 90.0
         hough_threshold: int = 20
@@ -264,10 +266,14 @@ class TemplateLineDetector(Detector):
         return float(px + vx * (y - py) / vy) if abs(vy) > 1e-6 else float(px)
 
     def _edges(self, gray: np.ndarray) -> np.ndarray:
-        """Canny edge map of the (blurred) grey image."""
-        k = self.config.blur_ksize
-        blurred = cv2.GaussianBlur(gray, (k, k), 0) if k > 1 else gray
-        return cv2.Canny(blurred.astype(np.uint8), self.config.canny_low, self.config.canny_high)
+        """Canny edge map of the (blurred, contrast-stretched) grey image."""
+        c = self.config
+        blurred = cv2.GaussianBlur(gray, (c.blur_ksize, c.blur_ksize), 0) if c.blur_ksize > 1 else gray
+        if c.stretch_percentile > 0:
+            # Dark frames (low exposure) would lose their edges under fixed Canny thresholds.
+            lo, hi = np.percentile(blurred, (c.stretch_percentile, 100 - c.stretch_percentile))
+            blurred = (blurred - lo) * (255.0 / max(hi - lo, 1.0))
+        return cv2.Canny(np.clip(blurred, 0, 255).astype(np.uint8), c.canny_low, c.canny_high)
 
     def _detect(self, gray: np.ndarray, reference: _Reference, previous: np.ndarray | None) -> np.ndarray:
         """The three points in one grey RoI, near `previous` where given, bias removed."""
