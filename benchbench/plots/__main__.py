@@ -1,0 +1,78 @@
+"""python -m benchbench.plots: pictures of tracked sequences from a run's per-frame predictions."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from omegaconf import OmegaConf
+
+from benchbench.metrics.sequence import read_frames
+
+TABLE_NAMES: tuple[str, ...] = ("predictions.csv", "predictions.parquet")
+
+
+def find_table(path: Path) -> Path:
+    """The per-frame table of a run: the file itself, or predictions.csv / .parquet in a run folder."""
+    if path.is_file():
+        return path
+    for name in TABLE_NAMES:
+        if (path / name).is_file():
+            return path / name
+    raise FileNotFoundError(f"{path} is neither a predictions file nor a run folder holding {' or '.join(TABLE_NAMES)}")
+
+
+def tracker_label(table: Path) -> str:
+    """The tracker's name from the run folder's Hydra config (.hydra/config.yaml), else the folder's name."""
+    config = table.parent / ".hydra" / "config.yaml"
+    if config.is_file():
+        name = OmegaConf.select(OmegaConf.load(config), "tracker.name")
+        if name:
+            return f"tracker {name}"
+    return table.parent.name or table.stem
+
+
+def frame_range(text: str) -> tuple[int, int]:
+    """'A:B' -> (A, B), an inclusive frame range."""
+    start, _, end = text.partition(":")
+    return int(start or 0), int(end or 2**62)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of python -m benchbench.plots."""
+    parser = argparse.ArgumentParser(prog="python -m benchbench.plots", description=__doc__)
+    commands = parser.add_subparsers(dest="command", required=True)
+    trajectory = commands.add_parser(
+        "trajectory",
+        help="D(t) with and without tracking and the ground truth (Fig. 11)",
+        description="Draw the lateral displacement D over the frames of each sequence: the raw detection "
+        "(red), the tracked points of each run given (one line per run, e.g. rule_engine and kalman), the "
+        "ground truth (dashed) and the corner-case intervals (shaded). Raw D and ground truth come from "
+        "the first run.",
+    )
+    trajectory.add_argument("runs", nargs="+", type=Path, help="predictions.csv/.parquet files or run folders")
+    trajectory.add_argument("--out", type=Path, help="PNG to write (default: trajectory.png beside the first table)")
+    trajectory.add_argument("--sequence", action="append", help="only this sequence (repeatable; default: all)")
+    trajectory.add_argument("--frames", type=frame_range, help="frame range A:B (inclusive), e.g. 2700:3000")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run one plots command; returns the exit status."""
+    args = build_parser().parse_args(argv)
+    from benchbench.plots.trajectory import TrackedRun, plot_trajectory
+
+    try:
+        tables = [find_table(path) for path in args.runs]
+        runs = [TrackedRun(frames=read_frames(table), label=tracker_label(table)) for table in tables]
+        out = args.out or tables[0].parent / "trajectory.png"
+        print(plot_trajectory(runs, out, sequences=args.sequence, frame_range=args.frames))
+    except (FileNotFoundError, ValueError) as exc:
+        print(f"benchbench.plots: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
