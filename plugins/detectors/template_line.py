@@ -2,11 +2,12 @@
 
 P_w: normalised cross-correlation (cv2.matchTemplate) of the RoI with a template of the wheel
 flange, refined to sub-pixel by a parabola through the peak. P_r1, P_r2: Canny edges and
-cv2.HoughLinesP in a window around each edge's expected place; the chosen segment is the one of
-the expected brightness step (dark→bright or bright→dark, learned at calibration) nearest to that
-place, refitted to its edge pixels (cv2.fitLine), and the point is where that line crosses the
-expected height. The rail points' expected places are taken relative to P_w (wheel and rail move
-together in the camera of the bogie frame).
+cv2.HoughLinesP in a window around each edge's expected place; of the segments with the expected
+direction and brightness step (both learned at calibration), the one crossing the "cross-section
+line" (through the expected place, in the direction P_w → P_r2: the three points lie in one
+cross-section of wheel and rail) nearest to the expected place is refitted to its edge pixels
+(cv2.fitLine), and the point is where that line crosses the cross-section line. Expected places are taken relative to P_w
+(wheel and rail move together in the camera of the bogie frame).
 
 Calibration:
 - stills: `fit(samples)` with labelled training samples (the runner calls it with the `fit_split`
@@ -24,7 +25,7 @@ Calibration:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import ClassVar, Sequence
 
 import cv2
@@ -67,17 +68,55 @@ def as_crop(sample: Sample, size: int) -> Sample:
 
 @dataclass
 class _Reference:
-    """What calibration gives: template, expected offsets of the rail points from P_w, their steps, biases."""
+    """What calibration gives: the template and the geometry of the rail points relative to P_w."""
 
     template: np.ndarray
     offsets: np.ndarray
     """(2, 2): P_r1 − P_w and P_r2 − P_w."""
+    cross: np.ndarray
+    """(2,): unit vector from P_w towards P_r2, the direction of the cross-section line."""
+    edge_dirs: np.ndarray
+    """(2, 2): unit direction of the rail edge at P_r1 and P_r2 (NaN: not known, any steep line)."""
     steps: np.ndarray
-    """(2,): sign of the horizontal brightness step (left to right) at P_r1, P_r2."""
-    bias: np.ndarray
-    """(3, 2): mean (detected − labelled), subtracted from detections."""
-    wheel_xy: np.ndarray
-    """Expected P_w in the RoI (mean of the calibration labels)."""
+    """(2,): sign of the brightness step along `cross` at P_r1, P_r2."""
+    bias: np.ndarray = field(default_factory=lambda: np.zeros((3, 2)))
+    """(3, 2): median (detected − labelled), subtracted from detections."""
+
+
+@dataclass
+class _Views:
+    """One grey RoI with what the edge search needs: Canny edges and gradients."""
+
+    gray: np.ndarray
+    edges: np.ndarray
+    gx: np.ndarray
+    gy: np.ndarray
+
+
+def unit(v: np.ndarray) -> np.ndarray:
+    """v / |v| (NaN for a zero vector)."""
+    n = float(np.hypot(*v))
+    return v / n if n > 1e-9 else np.full(2, np.nan)
+
+
+def mean_direction(directions: list[np.ndarray]) -> np.ndarray:
+    """Mean of undirected unit vectors (doubled-angle average); NaN if there are none."""
+    good = [d for d in directions if np.isfinite(d).all()]
+    if not good:
+        return np.full(2, np.nan)
+    angles = np.array([np.arctan2(d[1], d[0]) for d in good])
+    mean = 0.5 * np.arctan2(np.sin(2 * angles).mean(), np.cos(2 * angles).mean())
+    return np.array([np.cos(mean), np.sin(mean)])
+
+
+def intersect(p: np.ndarray, d: np.ndarray, q: np.ndarray, u: np.ndarray) -> np.ndarray | None:
+    """Crossing of the lines p + t·d and q + s·u, None if (nearly) parallel."""
+    det = -d[0] * u[1] + u[0] * d[1]
+    if abs(det) < 1e-6:
+        return None
+    r = q - p
+    t = (-r[0] * u[1] + u[0] * r[1]) / det
+    return p + t * d
 
 
 class TemplateLineDetector(Detector):
@@ -93,27 +132,27 @@ class TemplateLineDetector(Detector):
     class Config(PluginConfig):
         template_size: int = 40
         """Side of the square flange template, px."""
+        template_above: float = 0.75
+        """Share of the template above P_w: mostly wheel, little of the rail, which moves against it."""
         blur_ksize: int = 5
-        """Gaussian blur before Canny (odd; 1 = none)."""
+        """Gaussian blur before Canny and gradients (odd; 1 = none)."""
         stretch_percentile: float = 1.0
         """Grey levels are stretched from this percentile to its complement before Canny (0: off)."""
         canny_low: float = 30.0
         canny_high: float = 90.0
         hough_threshold: int = 20
-        hough_min_length: int = 25
+        hough_min_length: int = 20
         hough_max_gap: int = 8
-        max_line_angle_deg: float = 35.0
-        """Largest angle of a rail edge from the image vertical."""
-        edge_window_x_px: int = 24
-        """Stills: half width of the window around an edge's expected x."""
-        edge_window_y_px: int = 40
-        """Half height of the window (both modes) around an edge's expected y."""
+        edge_angle_tol_deg: float = 25.0
+        """Largest angle between a segment and the calibrated rail edge direction."""
+        edge_window_px: int = 40
+        """Stills: half side of the square window around an edge's expected place."""
         refit_px: float = 2.0
         """Edge pixels this close to the chosen segment are refitted to a line."""
         track_wheel_px: int = 16
         """Sequences: the template is searched this far around the previous P_w."""
-        track_edge_px: int = 10
-        """Sequences: half width of an edge's window around its previous x."""
+        track_edge_px: int = 24
+        """Sequences: half side of an edge's window around its previous place (moved with the wheel)."""
         min_match_score: float = 0.4
         """Sequences: a weaker match near the previous P_w is searched again in the whole RoI."""
         first_frame_labels: bool = True
@@ -127,58 +166,152 @@ class TemplateLineDetector(Detector):
         self.sequence: _Reference | None = None
         self.previous: np.ndarray | None = None
 
+    # --- image views -------------------------------------------------------------------------
+
+    def _views(self, image: np.ndarray) -> _Views:
+        """Grey image, Canny edges of its blurred and contrast-stretched copy, and its gradients."""
+        c = self.config
+        gray = to_gray(image)
+        blurred = cv2.GaussianBlur(gray, (c.blur_ksize, c.blur_ksize), 0) if c.blur_ksize > 1 else gray
+        if c.stretch_percentile > 0:
+            # Dark frames (low exposure) would lose their edges under fixed Canny thresholds.
+            lo, hi = np.percentile(blurred, (c.stretch_percentile, 100 - c.stretch_percentile))
+            blurred = ((blurred - lo) * (255.0 / max(hi - lo, 1.0))).astype(np.float32)
+        edges = cv2.Canny(np.clip(blurred, 0, 255).astype(np.uint8), c.canny_low, c.canny_high)
+        return _Views(gray, edges, cv2.Sobel(blurred, cv2.CV_32F, 1, 0, ksize=3), cv2.Sobel(blurred, cv2.CV_32F, 0, 1, ksize=3))
+
+    def _segments(self, views: _Views, centre: np.ndarray, half: int) -> np.ndarray:
+        """Hough segments (x0, y0, x1, y1 in RoI pixels) in the square window around a place."""
+        c = self.config
+        height, width = views.edges.shape
+        x0, y0 = int(max(0, centre[0] - half)), int(max(0, centre[1] - half))
+        x1, y1 = int(min(width, centre[0] + half + 1)), int(min(height, centre[1] + half + 1))
+        if x1 - x0 < 3 or y1 - y0 < 3:
+            return np.zeros((0, 4))
+        found = cv2.HoughLinesP(views.edges[y0:y1, x0:x1], 1, np.pi / 180, c.hough_threshold,
+                                minLineLength=c.hough_min_length, maxLineGap=c.hough_max_gap)
+        if found is None:
+            return np.zeros((0, 4))
+        return found.reshape(-1, 4).astype(np.float64) + np.array([x0, y0, x0, y0])
+
+    @staticmethod
+    def _step(views: _Views, segment: np.ndarray, cross: np.ndarray) -> float:
+        """Sign of the mean brightness gradient along `cross` on a segment."""
+        n = max(2, int(np.hypot(segment[2] - segment[0], segment[3] - segment[1])))
+        xs = np.linspace(segment[0], segment[2], n).round().astype(int).clip(0, views.gx.shape[1] - 1)
+        ys = np.linspace(segment[1], segment[3], n).round().astype(int).clip(0, views.gx.shape[0] - 1)
+        return float(np.sign((views.gx[ys, xs] * cross[0] + views.gy[ys, xs] * cross[1]).mean()))
+
+    def _refit(self, views: _Views, segment: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Point and unit direction of the line fitted to the edge pixels near a segment."""
+        a, b = segment[:2], segment[2:]
+        d = unit(b - a)
+        ys, xs = np.nonzero(views.edges)
+        rel = np.stack([xs, ys], 1) - a
+        along = rel @ d
+        near = (np.abs(rel[:, 0] * d[1] - rel[:, 1] * d[0]) <= self.config.refit_px) & (along >= -2) & (
+            along <= np.hypot(*(b - a)) + 2)
+        if near.sum() < 3:
+            return a, d
+        vx, vy, px, py = cv2.fitLine(np.stack([xs[near], ys[near]], 1).astype(np.float32), cv2.DIST_HUBER, 0, 0.01, 0.01).ravel()
+        return np.array([px, py], dtype=np.float64), np.array([vx, vy], dtype=np.float64)
+
+    def _edge_point(self, views: _Views, expected: np.ndarray, half: int, ref: _Reference, k: int) -> np.ndarray:
+        """Where the rail edge k (0: P_r1, 1: P_r2) crosses the cross-section line through its expected place.
+
+        The expected place moves with the wheel; a lateral move of the wheel slides it along the
+        cross-section line, which leaves the crossing with the edge where it was.
+        """
+        best: tuple[float, np.ndarray] | None = None
+        cos_tol = np.cos(np.radians(self.config.edge_angle_tol_deg))
+        for segment in self._segments(views, expected, half):
+            d = unit(segment[2:] - segment[:2])
+            if np.isfinite(ref.edge_dirs[k]).all():
+                if abs(d @ ref.edge_dirs[k]) < cos_tol:
+                    continue
+            elif abs(d @ ref.cross) > np.sin(np.radians(90 - self.config.edge_angle_tol_deg)):
+                continue  # without a known direction: anything not too close to the cross-section line
+            if self._step(views, segment, ref.cross) != ref.steps[k]:
+                continue
+            crossing = intersect(segment[:2], d, expected, ref.cross)
+            if crossing is None:
+                continue
+            distance = float(np.hypot(*(crossing - expected)))
+            if best is None or distance < best[0]:
+                best = (distance, segment)
+        if best is None:
+            return np.full(2, np.nan)
+        point, direction = self._refit(views, best[1])
+        crossing = intersect(point, direction, expected, ref.cross)
+        return crossing if crossing is not None else np.full(2, np.nan)
+
+    def _edge_direction(self, views: _Views, point: np.ndarray, cross: np.ndarray) -> np.ndarray:
+        """Direction of the edge segment passing through a labelled point (NaN if none does)."""
+        best: tuple[float, np.ndarray] | None = None
+        for segment in self._segments(views, point, self.config.edge_window_px // 2):
+            d = unit(segment[2:] - segment[:2])
+            rel = point - segment[:2]
+            distance = abs(rel[0] * d[1] - rel[1] * d[0])
+            if distance < 3.0 and abs(d @ cross) < 0.95 and (best is None or distance < best[0]):
+                best = (distance, d)
+        return best[1] if best else np.full(2, np.nan)
+
+    def _step_at(self, views: _Views, point: np.ndarray, cross: np.ndarray) -> float:
+        """Sign of the brightness gradient along `cross` around a labelled point."""
+        x, y = int(round(point[0])), int(round(point[1]))
+        gx, gy = views.gx[max(0, y - 2) : y + 3, max(0, x - 2) : x + 3], views.gy[max(0, y - 2) : y + 3, max(0, x - 2) : x + 3]
+        return float(np.sign((gx * cross[0] + gy * cross[1]).mean())) if gx.size else 0.0
+
     # --- calibration ---------------------------------------------------------------------
 
-    def _template_from(self, crops: Sequence[Sample]) -> np.ndarray:
+    def _template_from(self, crops: Sequence[Sample], views: Sequence[_Views]) -> np.ndarray:
         """Mean normalised flange patch around the labelled P_w of the crops."""
         t = self.config.template_size
         patches = []
-        for crop in crops:
-            gray = to_gray(crop.image)
-            x0, y0 = (np.round(crop.keypoints[0] - (t - 1) / 2)).astype(int)
-            if 0 <= x0 and 0 <= y0 and x0 + t <= gray.shape[1] and y0 + t <= gray.shape[0]:
-                patches.append(normalised(gray[y0 : y0 + t, x0 : x0 + t]))
+        for crop, view in zip(crops, views):
+            x0, y0 = (np.round(crop.keypoints[0] - self._anchor())).astype(int)
+            if 0 <= x0 and 0 <= y0 and x0 + t <= view.gray.shape[1] and y0 + t <= view.gray.shape[0]:
+                patches.append(normalised(view.gray[y0 : y0 + t, x0 : x0 + t]))
         if not patches:
             raise ValueError("template_line: no labelled sample has its flange point far enough inside the RoI")
         return np.mean(patches, axis=0).astype(np.float32)
 
     def _reference_from(self, crops: Sequence[Sample]) -> _Reference:
-        """Template, offsets and brightness steps from labelled crops; bias zero."""
+        """Template and rail geometry relative to P_w from labelled crops; bias zero."""
+        views = [self._views(c.image) for c in crops]
         points = np.stack([c.keypoints for c in crops]).astype(np.float64)
-        steps = []
+        crosses = [unit(p[2] - p[0]) for p in points]
+        cross = mean_direction(crosses)
+        # Orient the mean like the samples (P_w towards P_r2).
+        cross = cross if np.nansum([c @ cross for c in crosses]) >= 0 else -cross
+        steps, edge_dirs = [], []
         for k in (1, 2):
-            signs = [self._step_at(to_gray(c.image), c.keypoints[k]) for c in crops]
+            signs = [self._step_at(v, p[k], cross) for v, p in zip(views, points)]
             steps.append(1.0 if np.sum(signs) >= 0 else -1.0)
+            edge_dirs.append(mean_direction([self._edge_direction(v, p[k], cross) for v, p in zip(views, points)]))
         return _Reference(
-            template=self._template_from(crops),
+            template=self._template_from(crops, views),
             offsets=np.median(points[:, 1:] - points[:, :1], axis=0),
+            cross=cross,
+            edge_dirs=np.stack(edge_dirs),
             steps=np.asarray(steps),
-            bias=np.zeros((3, 2)),
-            wheel_xy=np.median(points[:, 0], axis=0),
         )
-
-    def _step_at(self, gray: np.ndarray, point: np.ndarray) -> float:
-        """Sign of the horizontal brightness step around a point (mean Sobel-x over a small patch)."""
-        x, y = int(round(point[0])), int(round(point[1]))
-        sobel = cv2.Sobel(gray, cv2.CV_32F, 1, 0, ksize=3)
-        patch = sobel[max(0, y - 6) : y + 7, max(0, x - 2) : x + 3]
-        return float(np.sign(patch.mean())) if patch.size else 0.0
 
     def fit(self, samples: Sequence[Sample]) -> None:
         """Calibrate for stills on labelled training samples (crops, or full frames cropped by meta.roi_box)."""
-        labelled = [as_crop(s, CROP_SIZE) for s in samples if s.keypoints is not None]
+        labelled = [s for s in samples if s.keypoints is not None and np.isfinite(s.keypoints).all()]
         if not labelled:
             raise ValueError("template_line: fit() needs labelled samples")
-        rng = np.random.default_rng(0)
         if len(labelled) > self.config.fit_max_samples:
+            rng = np.random.default_rng(0)
             labelled = [labelled[i] for i in rng.choice(len(labelled), self.config.fit_max_samples, replace=False)]
-        reference = self._reference_from(labelled)
-        detected = np.stack([self._detect(to_gray(c.image), reference, None) for c in labelled])
-        truth = np.stack([c.keypoints for c in labelled])
-        residual = detected - truth
+        crops = [as_crop(s, CROP_SIZE) for s in labelled]
+        reference = self._reference_from(crops)
+        detected = np.stack([self._detect(self._views(c.image), reference, None) for c in crops])
+        residual = detected - np.stack([c.keypoints for c in crops])
         # Only good detections say something about the systematic offset; misses would drag it.
         good = np.abs(residual) < 5.0
-        reference.bias = np.stack([
+        reference.bias = np.array([
             [np.median(residual[good[:, k, a], k, a]) if good[:, k, a].any() else 0.0 for a in range(2)]
             for k in range(3)
         ])
@@ -191,20 +324,28 @@ class TemplateLineDetector(Detector):
             self.sequence, self.previous = None, None
             return
         first = samples[0]
-        if self.config.first_frame_labels and first.keypoints is not None and not np.isnan(first.keypoints).any():
-            reference = self._reference_from([first])
+        if self.config.first_frame_labels and first.keypoints is not None and np.isfinite(first.keypoints).all():
             start = np.asarray(first.keypoints, dtype=np.float64)
         elif self.still is not None:
-            start = self._detect(to_gray(first.image), self.still, None)
-            located = Sample(image=first.image, keypoints=start.astype(np.float32), meta=first.meta)
-            reference = self._reference_from([located])
-            reference.steps = self.still.steps
+            start = self._detect(self._views(first.image), self.still, None)
+            if not np.isfinite(start).all():
+                raise ValueError(f"template_line: cannot locate the points on the first frame of {first.meta.sequence!r}")
         else:
             raise ValueError("template_line: an unlabelled sequence needs fit() on training stills first")
+        reference = self._reference_from([Sample(first.image, start.astype(np.float32), first.meta)])
+        if self.still is not None:
+            # One frame gives a noisy brightness step; the stills' vote is sturdier where there is one.
+            reference.steps = self.still.steps
+            reference.edge_dirs = np.where(np.isfinite(reference.edge_dirs), reference.edge_dirs, self.still.edge_dirs)
         self.sequence = reference
         self.previous = start
 
     # --- detection -------------------------------------------------------------------------
+
+    def _anchor(self) -> np.ndarray:
+        """Position of P_w in the template (x, y from its top-left pixel)."""
+        t = self.config.template_size
+        return np.array([(t - 1) / 2, self.config.template_above * (t - 1)])
 
     def _match(self, gray: np.ndarray, template: np.ndarray, window: tuple[int, int, int, int] | None) -> tuple[np.ndarray, float]:
         """Best template position (P_w, sub-pixel) in the window (x0, y0, x1, y1) or the whole image, and its score."""
@@ -220,85 +361,33 @@ class TemplateLineDetector(Detector):
         _, best, _, (u, v) = cv2.minMaxLoc(scores)
         du = parabola_peak(scores[v, u - 1], scores[v, u], scores[v, u + 1]) if 0 < u < scores.shape[1] - 1 else 0.0
         dv = parabola_peak(scores[v - 1, u], scores[v, u], scores[v + 1, u]) if 0 < v < scores.shape[0] - 1 else 0.0
-        return np.array([x0 + u + du + (t - 1) / 2, y0 + v + dv + (t - 1) / 2]), float(best)
+        return np.array([x0 + u + du, y0 + v + dv]) + self._anchor(), float(best)
 
-    def _edge_x(self, gray: np.ndarray, edges: np.ndarray, expected: np.ndarray, half_width: int, step: float) -> float:
-        """x where the rail edge of the given brightness step crosses the expected height, nearest the expected x."""
-        c = self.config
-        height, width = gray.shape
-        x0, x1 = int(max(0, expected[0] - half_width)), int(min(width, expected[0] + half_width + 1))
-        y0, y1 = int(max(0, expected[1] - c.edge_window_y_px)), int(min(height, expected[1] + c.edge_window_y_px + 1))
-        if x1 - x0 < 3 or y1 - y0 < 3:
-            return float("nan")
-        window = edges[y0:y1, x0:x1]
-        segments = cv2.HoughLinesP(window, 1, np.pi / 180, c.hough_threshold,
-                                   minLineLength=c.hough_min_length, maxLineGap=c.hough_max_gap)
-        if segments is None:
-            return float("nan")
-        sobel = cv2.Sobel(gray[y0:y1, x0:x1], cv2.CV_32F, 1, 0, ksize=3)
-        best: tuple[float, np.ndarray] | None = None
-        for xa, ya, xb, yb in segments.reshape(-1, 4).astype(np.float64):
-            dx, dy = float(xb - xa), float(yb - ya)
-            if abs(np.degrees(np.arctan2(abs(dx), abs(dy)))) > c.max_line_angle_deg:
-                continue
-            n = max(2, int(np.hypot(dx, dy)))
-            xs, ys = np.linspace(xa, xb, n).round().astype(int), np.linspace(ya, yb, n).round().astype(int)
-            if np.sign(sobel[ys, xs].mean()) != step:
-                continue
-            x_at = xa + dx * (expected[1] - y0 - ya) / dy if dy else float(xa)
-            distance = abs(x0 + x_at - expected[0])
-            if best is None or distance < best[0]:
-                best = (distance, np.array([xa, ya, xb, yb], dtype=np.float64))
-        if best is None:
-            return float("nan")
-        return x0 + self._refit(window, best[1], expected[1] - y0)
-
-    def _refit(self, window: np.ndarray, segment: np.ndarray, y: float) -> float:
-        """x at height y of the line fitted to the edge pixels near a Hough segment."""
-        ys, xs = np.nonzero(window)
-        xa, ya, xb, yb = segment
-        length = np.hypot(xb - xa, yb - ya)
-        distance = np.abs((xb - xa) * (ya - ys) - (xa - xs) * (yb - ya)) / max(length, 1e-9)
-        near = distance <= self.config.refit_px
-        if near.sum() < 2:
-            return float(xa + (xb - xa) * (y - ya) / (yb - ya)) if yb != ya else float(xa)
-        vx, vy, px, py = cv2.fitLine(np.stack([xs[near], ys[near]], 1).astype(np.float32), cv2.DIST_HUBER, 0, 0.01, 0.01).ravel()
-        return float(px + vx * (y - py) / vy) if abs(vy) > 1e-6 else float(px)
-
-    def _edges(self, gray: np.ndarray) -> np.ndarray:
-        """Canny edge map of the (blurred, contrast-stretched) grey image."""
-        c = self.config
-        blurred = cv2.GaussianBlur(gray, (c.blur_ksize, c.blur_ksize), 0) if c.blur_ksize > 1 else gray
-        if c.stretch_percentile > 0:
-            # Dark frames (low exposure) would lose their edges under fixed Canny thresholds.
-            lo, hi = np.percentile(blurred, (c.stretch_percentile, 100 - c.stretch_percentile))
-            blurred = (blurred - lo) * (255.0 / max(hi - lo, 1.0))
-        return cv2.Canny(np.clip(blurred, 0, 255).astype(np.uint8), c.canny_low, c.canny_high)
-
-    def _detect(self, gray: np.ndarray, reference: _Reference, previous: np.ndarray | None) -> np.ndarray:
-        """The three points in one grey RoI, near `previous` where given, bias removed."""
+    def _detect(self, views: _Views, ref: _Reference, previous: np.ndarray | None) -> np.ndarray:
+        """The three points in one RoI, near `previous` (bias-corrected points of the last frame) where given."""
         c = self.config
         points = np.full((3, 2), np.nan)
-        if previous is not None and np.isfinite(previous[0]).all():
-            px, py = previous[0] + reference.bias[0]
-            half = c.track_wheel_px + (c.template_size - 1) / 2
-            wheel, score = self._match(gray, reference.template, (int(px - half), int(py - half), int(px + half + 2), int(py + half + 2)))
+        tracking = previous is not None and np.isfinite(previous[0]).all()
+        if tracking:
+            x0, y0 = previous[0] + ref.bias[0] - self._anchor() - c.track_wheel_px
+            side = c.template_size + 2 * c.track_wheel_px + 1
+            wheel, score = self._match(views.gray, ref.template, (int(x0), int(y0), int(x0) + side, int(y0) + side))
             if score < c.min_match_score:
-                wheel, score = self._match(gray, reference.template, None)
+                wheel, score = self._match(views.gray, ref.template, None)
         else:
-            wheel, score = self._match(gray, reference.template, None)
+            wheel, score = self._match(views.gray, ref.template, None)
         if not np.isfinite(wheel).all():
             return points
         points[0] = wheel
-        edges = self._edges(gray)
-        for k in (1, 2):
-            expected = wheel + reference.offsets[k - 1]
-            half_width = c.edge_window_x_px
-            if previous is not None and np.isfinite(previous[k]).all():
-                expected = np.array([previous[k, 0] + reference.bias[k, 0], expected[1]])
-                half_width = c.track_edge_px
-            points[k] = (self._edge_x(gray, edges, expected, half_width, reference.steps[k - 1]), expected[1])
-        return points - reference.bias
+        for k in (0, 1):
+            if tracking and np.isfinite(previous[k + 1]).all():
+                # The rail moves with the wheel in the image, but for the lateral play between them.
+                expected = previous[k + 1] + ref.bias[k + 1] + (wheel - (previous[0] + ref.bias[0]))
+                half = c.track_edge_px
+            else:
+                expected, half = wheel + ref.offsets[k], c.edge_window_px
+            points[k + 1] = self._edge_point(views, expected, half, ref, k)
+        return points - ref.bias
 
     def predict(self, images: np.ndarray) -> np.ndarray:
         """N×3×2 points per RoI image; in a sequence each frame is searched near the previous one."""
@@ -307,7 +396,7 @@ class TemplateLineDetector(Detector):
             raise RuntimeError("template_line: call fit() (stills) or begin_sequence() (sequences) before predict()")
         out = np.empty((len(images), 3, 2), dtype=np.float32)
         for i, image in enumerate(images):
-            points = self._detect(to_gray(image), reference, self.previous if self.sequence else None)
+            points = self._detect(self._views(image), reference, self.previous if self.sequence else None)
             if self.sequence is not None:
                 # A lost point keeps its last place so the next frame still has somewhere to look.
                 self.previous = np.where(np.isfinite(points), points, self.previous)
