@@ -64,6 +64,9 @@ def test_bad_configs_are_refused():
         rule_engine(th1_mm=12.0, th0_mm=10.0)
     with pytest.raises(ValueError, match="rule5_signal"):
         rule_engine(rule5_signal="rail")
+    for name in ("rule_engine", "kalman"):
+        with pytest.raises(ValueError, match="mm_per_px and fps must be positive"):
+            build_plugin("tracker", {"name": name}).reset(Calibration(mm_per_px=0.0))
 
 
 def test_jittered_still_wheel_is_all_accepted_unchanged():

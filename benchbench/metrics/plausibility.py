@@ -177,6 +177,12 @@ class Rules:
         return RuleCheck(corrected=tuple(corrected), rejected=tuple(rejected))
 
 
+def check_scale(mm_per_px: float, fps: float) -> None:
+    """Refuse a calibration whose scale or frame rate is not positive (every threshold depends on them)."""
+    if not (mm_per_px > 0 and fps > 0):
+        raise ValueError(f"mm_per_px and fps must be positive, got {mm_per_px}, {fps}")
+
+
 def frame_interval(t: float, t_previous: float | None, fps: float) -> float:
     """Seconds since the previous frame: from the time stamps where they increase, else 1/fps."""
     if t_previous is not None and math.isfinite(t) and t > t_previous:
@@ -197,8 +203,7 @@ class RuleEngine:
 
     def reset(self, mm_per_px: float, fps: float, reference: Points | None = None) -> None:
         """Start a sequence; without a reference the first finite frame becomes it."""
-        if mm_per_px <= 0 or fps <= 0:
-            raise ValueError(f"mm_per_px and fps must be positive, got {mm_per_px}, {fps}")
+        check_scale(mm_per_px, fps)
         self.mm_per_px = mm_per_px
         self.fps = fps
         self.reference = None if reference is None else Reference.of(reference)

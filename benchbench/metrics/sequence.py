@@ -45,7 +45,7 @@ def plausibility_config(th: Any = None) -> PlausibilityConfig:
 def read_frames(path: str | Path) -> pd.DataFrame:
     """A per-frame table from CSV or Parquet, with empty text columns as "" (not NaN)."""
     path = Path(path)
-    frames = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path, keep_default_na=True)
+    frames = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
     for column in ("sequence", "corner_case", "verdict", "fired_rules"):
         if column in frames:
             frames[column] = frames[column].fillna("").astype(str)
@@ -96,6 +96,7 @@ def frame_evaluation(frames: pd.DataFrame, th: Any = None) -> pd.DataFrame:
         rows = np.flatnonzero(sequence == name)
         rows = rows[np.argsort(frames["frame"].to_numpy()[rows], kind="stable")]
         fps = float(frames["fps"].iloc[rows[0]])
+        # a sequence without a frame rate gets the one the runner's tracker got: Calibration's default
         fps = fps if np.isfinite(fps) and fps > 0 else Calibration(mm_per_px=1.0).fps
         flags[rows] = replay_rules(raw[rows], times[rows], float(scale[rows[0]]), fps, config)
     evaluation = pd.DataFrame(

@@ -31,6 +31,7 @@ from benchbench.metrics.plausibility import (
     Reference,
     RuleCheck,
     Rules,
+    check_scale,
     frame_interval,
     is_finite,
 )
@@ -124,6 +125,7 @@ class KalmanTracker(Tracker):
     def reset(self, calibration: Calibration) -> None:
         """Start a sequence: filters are created on its first finite detection."""
         cfg = self.config
+        check_scale(calibration.mm_per_px, calibration.fps)
         self.mm_per_px = calibration.mm_per_px
         self.fps = calibration.fps
         self.reference = None if calibration.reference is None else Reference.of(
