@@ -142,6 +142,13 @@ class LearnedDetector(Detector):
     def network(self) -> Any:
         raise NotImplementedError
 
+    def complexity(self) -> dict[str, float]:
+        """params / macs / flops of network() per image at 1×3×H×W of input_size (transposed convs counted right)."""
+        from benchbench.complexity import count_complexity
+
+        width, height = self.input_size
+        return count_complexity(self.network(), (1, 3, height, width))
+
     def preprocess(self, images: np.ndarray) -> np.ndarray:
         """uint8 N×H×W×3 RGB -> float32 N×3×H×W network input."""
         raise NotImplementedError

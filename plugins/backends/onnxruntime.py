@@ -1,0 +1,141 @@
+"""`backend=onnxruntime`: the exported network (decode included) in an ONNX Runtime CPU session; fp32 or int8."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from benchbench.contracts import Backend, BackendUnavailable, LearnedDetector, PluginConfig, Predictor
+from benchbench.export import DEFAULT_OPSET, INPUT_NAME, export_onnx
+from benchbench.quantize import CalibrationData, QuantSettings, calibration_data, quantize_int8
+
+PRECISIONS: tuple[str, ...] = ("fp32", "int8")
+OPTIMISATION_LEVELS: tuple[str, ...] = ("disable", "basic", "extended", "all")
+EXECUTION_MODES: tuple[str, ...] = ("sequential", "parallel")
+
+
+@dataclass
+class CalibrationConfig:
+    """Where the int8 calibration images come from: training images of a dataset."""
+
+    dataset: dict[str, Any] = field(default_factory=lambda: {"name": "synthetic_stills", "split": "train"})
+    """A dataset config node (name plus its options), built as dataset=<name> would be."""
+    images: int = 64
+    """How many images, spread evenly over the dataset."""
+
+
+@dataclass
+class Int8Config:
+    """Static int8 quantisation (onnxruntime.quantization)."""
+
+    format: str = "qdq"
+    """qdq or qoperator."""
+    per_channel: bool = True
+    ops: list[str] = field(default_factory=lambda: ["Conv", "ConvTranspose", "Gemm", "MatMul"])
+    """Op types to quantise (drop ConvTranspose to keep the decoder in fp32)."""
+    method: str = "minmax"
+    """Calibration method: minmax, entropy or percentile."""
+    calibration: CalibrationConfig = field(default_factory=CalibrationConfig)
+
+
+class OrtPredictor:
+    """float32 N×3×H×W -> float32 N×3×2 points through one ONNX Runtime session."""
+
+    def __init__(self, session: Any, threads: int, model: Path) -> None:
+        self.session = session
+        self.threads = threads
+        self.model = model
+        self.providers = tuple(session.get_providers())
+
+    def __call__(self, inputs: np.ndarray) -> np.ndarray:
+        batch = np.ascontiguousarray(inputs, dtype=np.float32)
+        return self.session.run(None, {INPUT_NAME: batch})[0]
+
+
+def resolved_threads(threads: int) -> int:
+    """The intra-op thread count a session gets: `threads`, or one per core where 0."""
+    return threads if threads > 0 else (os.cpu_count() or 1)
+
+
+def session_options(threads: int, mode: str, level: str, spinning: bool) -> Any:
+    """SessionOptions for `threads` intra-op threads, an execution mode and a graph optimisation level."""
+    import onnxruntime as ort
+
+    if mode not in EXECUTION_MODES:
+        raise ValueError(f"onnxruntime execution_mode {mode!r} is not one of {', '.join(EXECUTION_MODES)}")
+    if level not in OPTIMISATION_LEVELS:
+        raise ValueError(f"onnxruntime graph_optimization {level!r} is not one of {', '.join(OPTIMISATION_LEVELS)}")
+    options = ort.SessionOptions()
+    options.intra_op_num_threads = threads
+    options.inter_op_num_threads = 1
+    options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL if mode == "sequential" else ort.ExecutionMode.ORT_PARALLEL
+    options.graph_optimization_level = {
+        "disable": ort.GraphOptimizationLevel.ORT_DISABLE_ALL,
+        "basic": ort.GraphOptimizationLevel.ORT_ENABLE_BASIC,
+        "extended": ort.GraphOptimizationLevel.ORT_ENABLE_EXTENDED,
+        "all": ort.GraphOptimizationLevel.ORT_ENABLE_ALL,
+    }[level]
+    # idle worker threads spinning for work steal the cores from the rest of the pipeline
+    options.add_session_config_entry("session.intra_op.allow_spinning", "1" if spinning else "0")
+    return options
+
+
+def create_session(model: Path, options: Any, providers: Sequence[Any]) -> Any:
+    """An InferenceSession on the given providers; BackendUnavailable where onnxruntime is missing."""
+    try:
+        import onnxruntime as ort
+    except ImportError as exc:
+        raise BackendUnavailable(f"the onnxruntime package is not installed ({exc})") from exc
+    return ort.InferenceSession(str(model), options, providers=list(providers))
+
+
+def int8_model(detector: LearnedDetector, model: Path, int8: Int8Config, activation: str, symmetric: bool) -> Path:
+    """The int8 version of an exported model, calibrated on the configured training images."""
+    settings = QuantSettings(format=int8.format, per_channel=int8.per_channel, ops=tuple(int8.ops),
+                             method=int8.method, activation=activation, symmetric=symmetric)
+    return quantize_int8(model, settings, calibration_for(detector, int8.calibration))
+
+
+def calibration_for(detector: LearnedDetector, config: CalibrationConfig) -> CalibrationData:
+    """Calibration inputs from the configured dataset (built like a run's dataset)."""
+    from benchbench.config import build_plugin
+    from benchbench.contracts import Dataset
+
+    dataset = build_plugin("dataset", dict(config.dataset))
+    assert isinstance(dataset, Dataset)
+    return calibration_data(detector, dataset, config.images)
+
+
+class OnnxRuntimeBackend(Backend):
+    """ONNX Runtime on the CPU: fp32, or int8 by static quantisation calibrated on training images."""
+
+    @dataclass
+    class Config(PluginConfig):
+        precision: str = "fp32"
+        """fp32 or int8."""
+        threads: int = 0
+        """Intra-op threads; 0: one per core."""
+        execution_mode: str = "sequential"
+        """sequential or parallel (inter-op parallelism; these networks are chains, so sequential)."""
+        graph_optimization: str = "all"
+        """disable, basic, extended or all (all adds the NCHWc layout transforms of the CPU provider)."""
+        spinning: bool = True
+        """Let idle worker threads spin for the next call (lower latency, busier cores)."""
+        opset: int = DEFAULT_OPSET
+        int8: Int8Config = field(default_factory=Int8Config)
+
+    def prepare(self, detector: LearnedDetector) -> Predictor:
+        """An ONNX Runtime CPU session of the detector's exported (and for int8, quantised) network."""
+        config = self.config
+        if config.precision not in PRECISIONS:
+            raise ValueError(f"onnxruntime precision {config.precision!r} is not one of {', '.join(PRECISIONS)}")
+        model = export_onnx(detector.network(), tuple(detector.input_size), config.opset)
+        if config.precision == "int8":
+            model = int8_model(detector, model, config.int8, activation="uint8", symmetric=False)
+        threads = resolved_threads(config.threads)
+        options = session_options(threads, config.execution_mode, config.graph_optimization, config.spinning)
+        return OrtPredictor(create_session(model, options, ["CPUExecutionProvider"]), threads, model)

@@ -1,0 +1,181 @@
+"""Backends (pytorch, onnxruntime fp32/int8, tensorrt) on real sessions, and the cached ONNX export."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import onnx
+import pytest
+import torch
+
+from benchbench.config import build_plugin
+from benchbench.contracts import Backend, BackendUnavailable
+from benchbench.export import INPUT_NAME, OUTPUT_NAME, export_onnx, network_hash
+from benchbench.registry import get_plugin_class
+from benchbench_plugins.backends.pytorch import bf16_supported
+from benchbench_plugins.backends.tensorrt import missing_requirements
+from tiny_detectors import lightpointnet_detector, sketches, tiny_detector
+
+
+@pytest.fixture(autouse=True)
+def cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """Every test exports into its own cache folder."""
+    folder = tmp_path / "cache"
+    monkeypatch.setenv("BENCHBENCH_CACHE", str(folder))
+    return folder
+
+
+def backend(name: str, **options: object) -> Backend:
+    """A backend plugin built from its config node, as a run builds it."""
+    built = build_plugin("backend", {"name": name, **options})
+    assert isinstance(built, Backend)
+    return built
+
+
+def test_backends_are_registered_plugins() -> None:
+    for name in ("pytorch", "onnxruntime", "tensorrt"):
+        assert issubclass(get_plugin_class("backend", name), Backend)
+    int8 = backend("onnxruntime", precision="int8", int8={"format": "qoperator", "ops": ["Conv"]})
+    assert int8.config.int8.format == "qoperator" and int8.config.int8.ops == ["Conv"]
+    assert int8.config.int8.calibration.images == 64
+
+
+def test_onnxruntime_fp32_agrees_with_pytorch_on_the_tiny_net() -> None:
+    detector = tiny_detector(seed=1)
+    inputs = detector.preprocess(sketches(5, seed=3))
+    reference = backend("pytorch").prepare(detector)(inputs)
+    points = backend("onnxruntime").prepare(detector)(inputs)
+    assert points.shape == (5, 3, 2) and points.dtype == np.float32
+    assert np.abs(points - reference).max() < 1e-3
+    # the points depend on the image: a test of agreement on constant outputs would prove nothing
+    assert np.ptp(reference[:, :, 0], axis=0).max() > 1.0
+
+
+def test_onnxruntime_fp32_agrees_with_pytorch_on_lightpointnet(tmp_path: Path) -> None:
+    detector = lightpointnet_detector(tmp_path)
+    inputs = detector.preprocess(sketches(3, seed=7))
+    reference = backend("pytorch").prepare(detector)(inputs)
+    for level in ("basic", "all"):
+        points = backend("onnxruntime", graph_optimization=level).prepare(detector)(inputs)
+        assert np.abs(points - reference).max() < 1e-3, level
+    assert np.ptp(reference[:, :, 0], axis=0).max() > 1.0
+
+
+def test_export_is_cached_by_weights_hash(cache: Path) -> None:
+    detector = tiny_detector(seed=2)
+    network = detector.network()
+    first = export_onnx(network)
+    assert first.parent == cache / "onnx" and network_hash(network)[:16] in first.name
+    stamp = first.stat().st_mtime_ns
+    assert export_onnx(network) == first and first.stat().st_mtime_ns == stamp
+    # the memory format is not part of the weights
+    assert export_onnx(network.to(memory_format=torch.channels_last)) == first
+    with torch.no_grad():
+        next(network.parameters()).add_(1e-3)
+    second = export_onnx(network)
+    assert second != first and second.exists()
+
+
+def test_export_graph_has_dynamic_batch_and_returns_points(cache: Path) -> None:
+    model = onnx.load(str(export_onnx(tiny_detector().network())))
+    (graph_input,), (graph_output,) = model.graph.input, model.graph.output
+    assert (graph_input.name, graph_output.name) == (INPUT_NAME, OUTPUT_NAME)
+    assert graph_input.type.tensor_type.shape.dim[0].dim_param == "batch"
+    assert [d.dim_value for d in graph_output.type.tensor_type.shape.dim[1:]] == [3, 2]
+    assert "Softmax" in {node.op_type for node in model.graph.node}  # the decode is in the graph
+
+
+def test_onnxruntime_batches_of_any_size_match_single_images() -> None:
+    detector = tiny_detector(seed=4)
+    predict = backend("onnxruntime", threads=1).prepare(detector)
+    inputs = detector.preprocess(sketches(4, seed=11))
+    together = predict(inputs)
+    alone = np.concatenate([predict(inputs[k : k + 1]) for k in range(4)])
+    assert np.abs(together - alone).max() < 1e-3
+    assert predict.threads == 1
+
+
+@pytest.mark.parametrize("quant_format", ["qdq", "qoperator"])
+def test_onnxruntime_int8_is_quantised_calibrated_and_cached(quant_format: str, labelme_root: Path) -> None:
+    detector = tiny_detector(seed=5)
+    calibration = {"dataset": {"name": "labelme", "root": str(labelme_root), "split": "train"}, "images": 4}
+    int8 = backend("onnxruntime", precision="int8", int8={"format": quant_format, "calibration": calibration})
+    predict = int8.prepare(detector)
+    ops = {node.op_type for node in onnx.load(str(predict.model)).graph.node}
+    assert ("QuantizeLinear" in ops) if quant_format == "qdq" else ("QLinearConv" in ops)
+    assert "Softmax" in ops
+    test_split = build_plugin("dataset", {"name": "labelme", "root": str(labelme_root), "split": "test"})
+    inputs = detector.preprocess(np.stack([sample.image for sample in test_split]))
+    fp32 = backend("onnxruntime").prepare(detector)(inputs)
+    error = np.abs(predict(inputs) - fp32)
+    print(f"int8 {quant_format}: mean {error.mean():.3f} px, max {error.max():.3f} px from fp32")
+    # random weights give several comparable heatmap peaks, which quantisation re-weighs: a few px
+    assert 0 < error.max() and error.mean() < 5.0, error
+    stamp = predict.model.stat().st_mtime_ns
+    assert int8.prepare(detector).model.stat().st_mtime_ns == stamp  # calibrated once
+
+
+def test_onnxruntime_int8_can_leave_transposed_convs_in_float(labelme_root: Path) -> None:
+    detector = tiny_detector(seed=6)
+    calibration = {"dataset": {"name": "labelme", "root": str(labelme_root), "split": "train"}, "images": 2}
+    predict = backend("onnxruntime", precision="int8",
+                      int8={"ops": ["Conv"], "calibration": calibration}).prepare(detector)
+    graph = onnx.load(str(predict.model)).graph
+    producers = {out: node for node in graph.node for out in node.output}
+    transposed = [node for node in graph.node if node.op_type == "ConvTranspose"]
+    assert transposed
+    for node in transposed:  # its weight is a float initializer, not a dequantised int8 one
+        weight = node.input[1]
+        assert weight not in producers or producers[weight].op_type != "DequantizeLinear"
+
+
+def test_pytorch_channels_last_agrees_and_leaves_the_detector_alone() -> None:
+    detector = tiny_detector(seed=8)
+    inputs = detector.preprocess(sketches(3, seed=17))
+    reference = backend("pytorch").prepare(detector)(inputs)
+    points = backend("pytorch", channels_last=True).prepare(detector)(inputs)
+    assert np.abs(points - reference).max() < 1e-3
+    weight = next(p for p in detector.network().parameters() if p.dim() == 4)
+    assert weight.is_contiguous()
+
+
+@pytest.mark.skipif(not bf16_supported(), reason="this CPU has no bf16 kernels")
+def test_pytorch_bf16_runs_in_bf16_and_stays_close() -> None:
+    detector = tiny_detector(seed=9)
+    inputs = detector.preprocess(sketches(4, seed=19))
+    reference = backend("pytorch").prepare(detector)(inputs)
+    points = backend("pytorch", precision="bf16", channels_last=True).prepare(detector)(inputs)
+    assert points.dtype == np.float32
+    # random weights give several comparable heatmap peaks, which bf16 rounding re-weighs: a few px
+    error = np.abs(points - reference)
+    assert 0 < error.max() and error.mean() < 5.0, error
+
+
+def test_unknown_precision_is_refused_with_the_choices() -> None:
+    with pytest.raises(ValueError, match="fp32, int8"):
+        backend("onnxruntime", precision="fp16").prepare(tiny_detector())
+    with pytest.raises(ValueError, match="fp16, int8"):
+        backend("tensorrt", precision="fp32").prepare(tiny_detector())
+
+
+@pytest.mark.skipif(not missing_requirements(), reason="TensorRT can run here")
+def test_tensorrt_is_unavailable_here_and_says_why() -> None:
+    for precision in ("fp16", "int8"):
+        with pytest.raises(BackendUnavailable) as caught:
+            backend("tensorrt", precision=precision).prepare(tiny_detector())
+        message = str(caught.value)
+        if importlib.util.find_spec("tensorrt") is None:
+            assert "'tensorrt' Python package is not installed" in message
+        if not torch.cuda.is_available():
+            assert "no CUDA device" in message
+
+
+@pytest.mark.skipif(bool(missing_requirements()), reason="needs a CUDA device, tensorrt and onnxruntime-gpu")
+def test_tensorrt_fp16_agrees_with_pytorch() -> None:
+    detector = tiny_detector(seed=10)
+    inputs = detector.preprocess(sketches(2, seed=23))
+    reference = backend("pytorch").prepare(detector)(inputs)
+    points = backend("tensorrt").prepare(detector)(inputs)
+    assert np.abs(points - reference).max() < 0.5
