@@ -70,7 +70,7 @@ class HorizontalFlip(GeometricCorruption):
         if keypoints is not None:
             keypoints = keypoints.copy()
             keypoints[:, 0] = image.shape[1] - 1 - keypoints[:, 0]
-        return np.ascontiguousarray(image[:, ::-1]), keypoints
+        return cv2.flip(image, 1), keypoints
 
 
 @dataclass

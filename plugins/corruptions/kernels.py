@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+import threading
 from functools import lru_cache
 
 import cv2
 import numpy as np
 
 DIRECT_TAPS = 121
-"""Kernels with at most this many taps are applied directly (cv2.filter2D), larger ones by DFT:
-measured crossover on 256×256×3 float32 (11×11 direct 0.8 ms; 15×15 direct 4.8 ms, DFT 0.9 ms)."""
+"""Kernels with at most this many taps (11×11) are applied directly by cv2.filter2D, larger ones
+by our DFT. Measured on 256×256×3 float32 here: direct 11×11 0.7 ms; above 11×11 filter2D
+switches to its own DFT at 4 ms or more; our DFT with a cached kernel spectrum about 1.2 ms."""
 
 
 def disk_kernel(radius: float, supersample: int = 8) -> np.ndarray:
@@ -38,12 +40,14 @@ def line_kernel(length: float, angle_deg: float, sigma: float | None = None, cen
     theta = np.deg2rad(angle_deg)
     xs, ys = along * np.cos(theta), -along * np.sin(theta)
     half = int(np.ceil(np.max(np.abs(np.concatenate([xs, ys]))))) + 1
-    kernel = np.zeros((2 * half + 1, 2 * half + 1), dtype=np.float64)
+    side = 2 * half + 1
     x, y = xs + half, ys + half
-    x0, y0 = np.floor(x).astype(int), np.floor(y).astype(int)
+    x0, y0 = np.floor(x).astype(np.intp), np.floor(y).astype(np.intp)
     fx, fy = x - x0, y - y0
-    for dy, dx, share in ((0, 0, (1 - fx) * (1 - fy)), (0, 1, fx * (1 - fy)), (1, 0, (1 - fx) * fy), (1, 1, fx * fy)):
-        np.add.at(kernel, (y0 + dy, x0 + dx), weights * share)
+    # Bilinear splatting of the samples: each spreads over its four neighbouring taps.
+    index = np.concatenate([y0 * side + x0, y0 * side + x0 + 1, (y0 + 1) * side + x0, (y0 + 1) * side + x0 + 1])
+    share = np.concatenate([(1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy, fx * fy]) * np.tile(weights, 4)
+    kernel = np.bincount(index, weights=share, minlength=side * side).reshape(side, side)
     return trim(kernel / kernel.sum()).astype(np.float32)
 
 
@@ -70,19 +74,52 @@ def convolve_dft(image: np.ndarray, kernel: np.ndarray) -> np.ndarray:
     """convolve() through the DFT: the kernel's spectrum is cached per kernel and padded size."""
     height, width = image.shape[:2]
     half_y, half_x = kernel.shape[0] // 2, kernel.shape[1] // 2
-    size_y = cv2.getOptimalDFTSize(height + 2 * half_y)
-    size_x = cv2.getOptimalDFTSize(width + 2 * half_x)
-    padded = cv2.copyMakeBorder(
-        image, half_y, size_y - height - half_y, half_x, size_x - width - half_x, cv2.BORDER_REFLECT_101
-    )
-    spectrum = kernel_spectrum(np.ascontiguousarray(kernel, dtype=np.float32).tobytes(), kernel.shape, (size_y, size_x))
-    planes = [padded] if padded.ndim == 2 else cv2.split(padded)
-    out = []
-    for plane in planes:
-        product = cv2.mulSpectrums(cv2.dft(plane), spectrum, 0)
-        full = cv2.idft(product, flags=cv2.DFT_SCALE | cv2.DFT_REAL_OUTPUT)
-        out.append(full[half_y : half_y + height, half_x : half_x + width])
-    return out[0] if padded.ndim == 2 else cv2.merge(out)
+    size = (dft_size(height + 2 * half_y), dft_size(width + 2 * half_x))
+    spectrum = kernel_spectrum(np.ascontiguousarray(kernel, dtype=np.float32).tobytes(), kernel.shape, size)
+    padded, transformed, product, full = scratch(size)
+    planes = image[..., None] if image.ndim == 2 else image
+    out = np.empty(planes.shape, dtype=np.float32)
+    for channel in range(planes.shape[2]):
+        # Channel by channel from numpy views into reused buffers: cv2.split and fresh
+        # page-faulted arrays cost as much as the transforms themselves.
+        cv2.copyMakeBorder(
+            np.ascontiguousarray(planes[..., channel]),
+            half_y, size[0] - height - half_y, half_x, size[1] - width - half_x, cv2.BORDER_REFLECT_101, dst=padded,
+        )
+        cv2.dft(padded, dst=transformed)
+        cv2.mulSpectrums(transformed, spectrum, 0, c=product)
+        cv2.idft(product, dst=full, flags=cv2.DFT_SCALE | cv2.DFT_REAL_OUTPUT)
+        out[..., channel] = full[half_y : half_y + height, half_x : half_x + width]
+    return out[..., 0] if image.ndim == 2 else out
+
+
+def dft_size(length: int) -> int:
+    """The transform length to pad to: the smallest multiple of 32 with no prime factor above 5
+    that holds `length` (here 288 takes 0.10 ms, where cv2.getOptimalDFTSize's 270 takes 0.13)."""
+    size = 32 * -(-length // 32)
+    while not smooth(size // 32):
+        size += 32
+    return size
+
+
+def smooth(number: int) -> bool:
+    """Whether a positive integer has no prime factor above 5."""
+    for prime in (2, 3, 5):
+        while number % prime == 0:
+            number //= prime
+    return number == 1
+
+
+_scratch = threading.local()
+
+
+def scratch(size: tuple[int, int]) -> list[np.ndarray]:
+    """Four float32 work planes of one size, kept per thread between calls."""
+    planes = getattr(_scratch, "planes", {})
+    _scratch.planes = planes
+    if size not in planes:
+        planes[size] = [np.empty(size, dtype=np.float32) for _ in range(4)]
+    return planes[size]
 
 
 @lru_cache(maxsize=64)
@@ -90,8 +127,10 @@ def kernel_spectrum(kernel_bytes: bytes, kernel_shape: tuple[int, int], size: tu
     """Packed DFT of the flipped kernel placed with its centre at the origin of a size-sized plane."""
     kernel = np.frombuffer(kernel_bytes, dtype=np.float32).reshape(kernel_shape)[::-1, ::-1]
     plane = np.zeros(size, dtype=np.float32)
-    plane[: kernel_shape[0], : kernel_shape[1]] = kernel
-    plane = np.roll(plane, (-(kernel_shape[0] // 2), -(kernel_shape[1] // 2)), axis=(0, 1))
+    half_y, half_x = kernel_shape[0] // 2, kernel_shape[1] // 2
+    rows = np.arange(-half_y, kernel_shape[0] - half_y) % size[0]
+    cols = np.arange(-half_x, kernel_shape[1] - half_x) % size[1]
+    plane[np.ix_(rows, cols)] = kernel
     return cv2.dft(plane)
 
 

@@ -9,6 +9,7 @@ import numpy as np
 
 from benchbench.contracts import CorruptionConfig
 from benchbench_plugins.corruptions.base import PhotometricCorruption, level
+from benchbench_plugins.corruptions.blend import blend_towards
 
 
 class Occlusion(PhotometricCorruption):
@@ -52,7 +53,6 @@ class Occlusion(PhotometricCorruption):
                 axes = (int(16 * radius * (0.4 + 0.6 * axis_a)), int(16 * radius * (0.4 + 0.6 * axis_b)))
                 cv2.ellipse(mask, (int(16 * x), int(16 * y)), axes, 360.0 * angle, 0, 360, float(opacity), -1, cv2.LINE_AA, 4)
         mask = cv2.GaussianBlur(mask, (0, 0), max(0.5, cfg.softness * radius))
-        mask = cv2.resize(mask, (width, height), interpolation=cv2.INTER_LINEAR)[..., None]
+        mask = cv2.resize(mask, (width, height), interpolation=cv2.INTER_LINEAR)
         colour = np.clip(np.asarray(cfg.colour, dtype=np.float32) + tint * cfg.colour_jitter, 0, 255)
-        scene = image.astype(np.float32)
-        return cv2.convertScaleAbs(scene + mask * (colour - scene))
+        return blend_towards(image, mask, colour)

@@ -11,7 +11,8 @@ from benchbench.contracts import CorruptionConfig
 from benchbench_plugins.corruptions.base import PhotometricCorruption, level
 from benchbench_plugins.corruptions.fractal import plasma_fractal
 from benchbench_plugins.corruptions.frost_texture import FrostRecipe, frost_texture
-from benchbench_plugins.corruptions.kernels import convolve, line_kernel, to_uint8
+from benchbench_plugins.corruptions.blend import blend_towards
+from benchbench_plugins.corruptions.kernels import convolve, line_kernel
 from benchbench_plugins.corruptions.sampling import standard_normal
 
 
@@ -38,20 +39,29 @@ class Snow(PhotometricCorruption):
         height, width = image.shape[:2]
         zoom = float(level(cfg.zoom, severity))
         small = (max(1, int(np.ceil(height / zoom))), max(1, int(np.ceil(width / zoom))))
-        flakes = standard_normal(rng, small) * np.float32(level(cfg.std, severity)) + np.float32(level(cfg.mean, severity))
+        flakes = standard_normal(rng, small)
+        flakes *= np.float32(level(cfg.std, severity))
+        flakes += np.float32(level(cfg.mean, severity))
         if small != (height, width):
             flakes = cv2.resize(flakes, (width, height), interpolation=cv2.INTER_LINEAR)
-        flakes[flakes < float(level(cfg.threshold, severity))] = 0.0
-        np.clip(flakes, 0.0, 1.0, out=flakes)
+        cv2.threshold(flakes, float(level(cfg.threshold, severity)), 0.0, cv2.THRESH_TOZERO, dst=flakes)
+        cv2.threshold(flakes, 1.0, 1.0, cv2.THRESH_TRUNC, dst=flakes)
         angle = float(rng.uniform(*cfg.angle_deg))
         kernel = line_kernel(float(level(cfg.streak_length, severity)), angle, sigma=float(level(cfg.streak_sigma, severity)))
         streaks = convolve(flakes, kernel)
-        scene = image.astype(np.float32) * np.float32(1 / 255)
-        gray = cv2.cvtColor(scene, cv2.COLOR_RGB2GRAY)
-        keep = np.float32(level(cfg.keep, severity))
-        whitened = np.maximum(scene, (gray * np.float32(1.5) + np.float32(0.5))[..., None])
-        snowy = keep * scene + (1 - keep) * whitened + (streaks + streaks[::-1, ::-1])[..., None]
-        return to_uint8(snowy * np.float32(255))
+        streaks += streaks[::-1, ::-1]
+        streaks *= np.float32(255)
+        # keep·x + (1 − keep)·max(x, 1.5·grey + ½) = x + (1 − keep)·max(0, 1.5·grey + ½ − x), in 0..255
+        scene = image.astype(np.float32)
+        white = cv2.cvtColor(scene, cv2.COLOR_RGB2GRAY)
+        white *= np.float32(1.5)
+        white += np.float32(127.5)
+        lift = np.subtract(white[..., None], scene)
+        np.maximum(lift, 0, out=lift)
+        lift *= np.float32(1 - float(level(cfg.keep, severity)))
+        lift += scene
+        lift += streaks[..., None]
+        return cv2.convertScaleAbs(lift)
 
 
 class Frost(PhotometricCorruption):
@@ -86,8 +96,7 @@ class Frost(PhotometricCorruption):
         patch = patch[:, ::-1] if flip_x else patch
         patch = patch[::-1] if flip_y else patch
         alpha = patch.astype(np.float32) * np.float32(float(level(cfg.opacity, severity)) / 255)
-        scene = image.astype(np.float32)
-        return to_uint8(scene + alpha[..., None] * (np.asarray(cfg.colour, dtype=np.float32) - scene))
+        return blend_towards(image, alpha, cfg.colour)
 
 
 class Fog(PhotometricCorruption):
@@ -111,5 +120,4 @@ class Fog(PhotometricCorruption):
         plasma = plasma_fractal(size, float(level(cfg.decay, severity)), rng)[:height, :width]
         thickness = (plasma + np.float32(cfg.floor)) * np.float32(-float(level(cfg.density, severity)))
         haze = 1 - cv2.exp(thickness)
-        scene = image.astype(np.float32)
-        return to_uint8(scene + haze[..., None] * (np.float32(255 * cfg.airlight) - scene))
+        return blend_towards(image, haze, 255.0 * cfg.airlight)
