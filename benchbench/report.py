@@ -173,16 +173,28 @@ def main(argv: list[str] | None = None) -> int:
                         "(default: <first path>/report)")
     parser.add_argument("--all", action="store_true", help="include failed and unavailable runs, with a status column")
     parser.add_argument("--no-figures", action="store_true", help="write tables only")
+    parser.add_argument("--table", choices=("metrics", "tab5", "precision"), default="metrics",
+                        help="metrics: the --by/--metrics table; tab5: the paper's Tab. 5 (rows detectors; params, "
+                        "MACs, FLOPs, FPS per backend and precision); precision: accuracy of each backend/precision "
+                        "and its change against pytorch fp32 on the same data (default: %(default)s)")
+    parser.add_argument("--fps", choices=("throughput", "latency", "pipeline"), default="throughput",
+                        help="what Tab. 5's FPS shows: batch-16 throughput (the paper's batch), 1000 / batch-1 "
+                        "median latency, or the end-to-end pipeline rate (default: %(default)s)")
     args = parser.parse_args(argv)
     try:
         frame = load_records(args.paths)
-        table = make_table(frame, _split(args.by), _split(args.metrics), include_all=args.all)
+        if args.table == "metrics":
+            table = make_table(frame, _split(args.by), _split(args.metrics), include_all=args.all)
+        else:
+            from benchbench.tab5 import precision_changes, tab5
+
+            table = tab5(frame, args.fps) if args.table == "tab5" else precision_changes(frame)
     except (ValueError, FileNotFoundError) as exc:
         print(f"benchbench.report: {exc}", file=sys.stderr)
         return 2
     out = args.out or Path(args.paths[0]) / "report"
-    written = write_tables(table, out)
-    if not args.no_figures:
+    written = write_tables(table, out, "table" if args.table == "metrics" else args.table)
+    if not args.no_figures and args.table == "metrics":
         for point in ("mean3", "P_w", "P_r1"):
             written.extend(p for p in [bins_figure(frame, _split(args.by), point, out / f"bins_{point}.png")] if p)
     print(to_markdown(table))

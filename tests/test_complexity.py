@@ -1,13 +1,20 @@
-"""The MAC counter against hand-computed layers, torch's own counter, and the figures of paper-notes.md."""
+"""The MAC counter against hand-computed layers, torch's own counter and paper-notes.md; Tab. 5 from records."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
+import pandas as pd
 import pytest
 import torch
 from torch import nn
 from torch.utils.flop_counter import FlopCounterMode
 
 from benchbench.complexity import NORM_MACS_PER_ELEMENT, count_complexity
+from benchbench.report import load_records
+from benchbench.report import main as report_main
+from benchbench.results import record_path, write_record
+from benchbench.tab5 import UNAVAILABLE, precision_changes, tab5
 from tiny_detectors import TinyPointNet, tiny_detector
 
 
@@ -118,3 +125,62 @@ def test_detector_networks_match_the_measured_figures(module: str, cls: str, par
     assert counted["params"] == pytest.approx(params, rel=0.002)
     assert counted["macs"] == pytest.approx(true_macs, rel=0.002)
     assert counted["macs.paper_counter"] == pytest.approx(paper_counter, rel=0.002)
+
+
+# --- Tab. 5 from records ---------------------------------------------------------------------
+
+def write_run(out: Path, key: str, detector: str, backend: str, precision: str, status: str = "ok",
+              **metrics: float) -> None:
+    """A record shaped as the runner writes it: axes, the resolved backend config, metrics."""
+    record = {
+        "key": key,
+        "status": status,
+        "axes": {"detector": detector, "backend": backend, "dataset": "labelme", "corruption": "none",
+                 "roi": "ground_truth", "tracker": "none"},
+        "config": {"backend": {"name": backend, "precision": precision},
+                   "dataset": {"name": "labelme", "split": "test"}, "corruption": {"name": "none", "severity": 3}},
+        "metrics": metrics if status == "ok" else {},
+    }
+    if status != "ok":
+        record["error"] = "tensorrt needs a CUDA device: no CUDA device is visible"
+    write_record(record_path(out, key), record)
+
+
+@pytest.fixture
+def tab5_records(tmp_path: Path) -> Path:
+    size = {"params": 2.86e6, "macs": 1.43e9, "flops": 2.86e9, "macs.paper_counter": 5.51e9}
+    write_run(tmp_path, "a", "lightpointnet", "pytorch", "fp32", **size, **{"throughput_fps.b16": 40.0,
+              "latency_ms.p50": 25.0, "bin_0_1.mean3": 0.70})
+    write_run(tmp_path, "b", "lightpointnet", "onnxruntime", "fp32", **size, **{"throughput_fps.b16": 60.0,
+              "latency_ms.p50": 18.0, "bin_0_1.mean3": 0.70})
+    write_run(tmp_path, "c", "lightpointnet", "onnxruntime", "int8", **size, **{"throughput_fps.b16": 50.0,
+              "latency_ms.p50": 20.0, "bin_0_1.mean3": 0.64})
+    write_run(tmp_path, "d", "lightpointnet", "tensorrt", "int8", status="unavailable")
+    write_run(tmp_path, "e", "template_line", "pytorch", "fp32", **{"throughput_fps.b16": 18.0, "bin_0_1.mean3": 0.3})
+    return tmp_path
+
+
+def test_tab5_rows_detectors_columns_sizes_and_fps_per_backend(tab5_records: Path) -> None:
+    table = tab5(load_records([tab5_records]))
+    assert list(table.index) == ["lightpointnet", "template_line"]
+    row = table.loc["lightpointnet"]
+    assert (row["params (M)"], row["MACs (G)"], row["FLOPs (G)"]) == pytest.approx((2.86, 1.43, 2.86))
+    assert row["FPS pytorch fp32"] == 40.0 and row["FPS onnxruntime int8"] == 50.0
+    assert row["FPS tensorrt int8"] == UNAVAILABLE
+    assert pd.isna(table.loc["template_line", "MACs (G)"])
+    assert tab5(load_records([tab5_records]), fps="latency").loc["lightpointnet", "FPS onnxruntime fp32"] == \
+        pytest.approx(1000 / 18.0)
+
+
+def test_precision_change_is_against_pytorch_fp32_on_the_same_data(tab5_records: Path) -> None:
+    table = precision_changes(load_records([tab5_records]))
+    assert table.loc[("lightpointnet", "onnxruntime int8"), "Δ bin_0_1.mean3"] == pytest.approx(-0.06)
+    assert table.loc[("lightpointnet", "onnxruntime fp32"), "Δ bin_0_1.mean3"] == pytest.approx(0.0)
+
+
+def test_report_command_writes_tab5(tab5_records: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tab5_records / "report"
+    assert report_main([str(tab5_records), "--table", "tab5", "--out", str(out)]) == 0
+    markdown = (out / "tab5.md").read_text()
+    assert "FPS onnxruntime int8" in markdown and UNAVAILABLE in markdown
+    assert "lightpointnet" in capsys.readouterr().out
