@@ -24,7 +24,8 @@ class AugmentEntry:
     name: str = "none"
     p: float = 1.0
     severity: list[int] = field(default_factory=lambda: [1, 3])
-    """[s] for a fixed severity, [low, high] for one drawn uniformly from low..high."""
+    """[s] for a fixed severity, [low, high] for one drawn uniformly from low..high. Given as a
+    plain number s it means [s]; 0 means the default [1, 3]."""
     params: dict[str, Any] = field(default_factory=dict)
     """Fields of the corruption's own Config to override (e.g. {max_deg: [1, 2, 3, 4, 5]})."""
 
@@ -61,8 +62,10 @@ def as_entry(entry: AugmentEntry | Mapping[str, Any] | DictConfig) -> AugmentEnt
     """An AugmentEntry from itself, a dict or a Hydra node, validated against the schema."""
     if isinstance(entry, AugmentEntry):
         return entry
-    node = OmegaConf.merge(OmegaConf.structured(AugmentEntry), entry)
-    return OmegaConf.to_object(node)
+    fields = dict(OmegaConf.to_container(entry) if isinstance(entry, DictConfig) else entry)
+    if isinstance(fields.get("severity"), int):
+        fields["severity"] = [fields["severity"]] if fields["severity"] else [1, 3]
+    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(AugmentEntry), fields))
 
 
 class Augmenter:

@@ -199,3 +199,10 @@ def test_paper_augmentation_builds_from_hydra_and_moves_dots_with_keypoints():
         np.testing.assert_array_equal(again[0], out)
     full, _ = augmenter.apply(image, KEYPOINTS, np.random.default_rng(0))
     assert full.shape == (256, 256, 3) and full.dtype == np.uint8
+
+
+def test_augment_entries_accept_a_plain_severity_number():
+    augmenter = Augmenter([{"name": "fog", "p": 0.1, "severity": 0}, OmegaConf.create({"name": "snow", "severity": 4})])
+    assert [e.severity for e in augmenter.entries] == [[1, 3], [4]]
+    with pytest.raises(ValueError, match="severity"):
+        Augmenter([{"name": "fog", "severity": [1, 2, 3]}])
