@@ -126,7 +126,11 @@ def test_dft_convolution_matches_opencv_filter2d(scene):
     for kernel in (disk_kernel(8.0), line_kernel(24.0, 33.0), line_kernel(20.0, -70.0, sigma=6.0)):
         assert kernel.size > 121
         expected = cv2.filter2D(image, cv2.CV_32F, kernel, borderType=cv2.BORDER_REFLECT_101)
-        np.testing.assert_allclose(convolve(image, kernel), expected, atol=0.02)
+        for reuse in (True, False, True):
+            np.testing.assert_allclose(convolve(image, kernel, reuse), expected, atol=0.02)
+        rounded = convolve(image.astype(np.uint8), kernel)
+        assert rounded.dtype == np.uint8
+        assert np.abs(rounded.astype(np.float32) - expected).max() <= 0.51
 
 
 def test_kernels_are_normalised_and_the_disk_has_the_paper_area():

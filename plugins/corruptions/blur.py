@@ -9,7 +9,7 @@ import numpy as np
 
 from benchbench.contracts import CorruptionConfig
 from benchbench_plugins.corruptions.base import PhotometricCorruption, level
-from benchbench_plugins.corruptions.kernels import convolve, disk_kernel, line_kernel, to_uint8
+from benchbench_plugins.corruptions.kernels import convolve, disk_kernel, line_kernel
 
 
 class DefocusBlur(PhotometricCorruption):
@@ -21,7 +21,7 @@ class DefocusBlur(PhotometricCorruption):
 
     def apply(self, image: np.ndarray, severity: int, rng: np.random.Generator) -> np.ndarray:
         """Defocused image; the disk kernel is built once per radius."""
-        return to_uint8(convolve(image, cached_disk(float(level(self.config.radius, severity)))))
+        return convolve(image, cached_disk(float(level(self.config.radius, severity))))
 
 
 @lru_cache(maxsize=32)
@@ -48,4 +48,4 @@ class MotionBlur(PhotometricCorruption):
         """Motion-blurred image along a direction drawn from angle_deg."""
         low, high = self.config.angle_deg
         angle = float(rng.uniform(low, high))
-        return to_uint8(convolve(image, line_kernel(float(level(self.config.length, severity)), angle)))
+        return convolve(image, line_kernel(float(level(self.config.length, severity)), angle), reuse=False)

@@ -61,35 +61,45 @@ def trim(kernel: np.ndarray) -> np.ndarray:
     return kernel[cy - hy : cy + hy + 1, cx - hx : cx + hx + 1]
 
 
-def convolve(image: np.ndarray, kernel: np.ndarray) -> np.ndarray:
-    """The image filtered with an odd-sized kernel centred on each pixel, as cv2.filter2D does
-    (correlation, reflect-101 borders), any dtype and channel count in, float32 out."""
-    source = image.astype(np.float32, copy=False)
+def convolve(image: np.ndarray, kernel: np.ndarray, reuse: bool = True) -> np.ndarray:
+    """The image filtered with an odd-sized non-negative kernel centred on each pixel, as
+    cv2.filter2D does (correlation, reflect-101 borders); uint8 in: uint8 out (rounded,
+    saturated), float32 in: float32 out; any channel count. reuse=False for kernels that will
+    not come again (random directions): their spectra are then not cached."""
     if kernel.size <= DIRECT_TAPS:
-        return cv2.filter2D(source, cv2.CV_32F, kernel, borderType=cv2.BORDER_REFLECT_101)
-    return convolve_dft(source, kernel)
+        filtered = cv2.filter2D(image.astype(np.float32, copy=False), cv2.CV_32F, kernel, borderType=cv2.BORDER_REFLECT_101)
+        return cv2.convertScaleAbs(filtered) if image.dtype == np.uint8 else filtered
+    return convolve_dft(image, kernel, reuse)
 
 
-def convolve_dft(image: np.ndarray, kernel: np.ndarray) -> np.ndarray:
-    """convolve() through the DFT: the kernel's spectrum is cached per kernel and padded size."""
+def convolve_dft(image: np.ndarray, kernel: np.ndarray, reuse: bool = True) -> np.ndarray:
+    """convolve() through the DFT, with the kernel's spectrum cached (reuse) or built in scratch."""
     height, width = image.shape[:2]
     half_y, half_x = kernel.shape[0] // 2, kernel.shape[1] // 2
     size = (dft_size(height + 2 * half_y), dft_size(width + 2 * half_x))
-    spectrum = kernel_spectrum(np.ascontiguousarray(kernel, dtype=np.float32).tobytes(), kernel.shape, size)
-    padded, transformed, product, full = scratch(size)
-    planes = image[..., None] if image.ndim == 2 else image
-    out = np.empty(planes.shape, dtype=np.float32)
-    for channel in range(planes.shape[2]):
-        # Channel by channel from numpy views into reused buffers: cv2.split and fresh
-        # page-faulted arrays cost as much as the transforms themselves.
-        cv2.copyMakeBorder(
-            np.ascontiguousarray(planes[..., channel]),
-            half_y, size[0] - height - half_y, half_x, size[1] - width - half_x, cv2.BORDER_REFLECT_101, dst=padded,
-        )
-        cv2.dft(padded, dst=transformed)
-        cv2.mulSpectrums(transformed, spectrum, 0, c=product)
+    plane, transformed, product, full = scratch(size, "plane", "transformed", "product", "full")
+    kernel = np.ascontiguousarray(kernel, dtype=np.float32)
+    if reuse:
+        spectrum, real = cached_spectrum(kernel.tobytes(), kernel.shape, size)
+    else:
+        spectrum, real = kernel_spectrum(kernel, size, *scratch(size, "kernel", "spectrum", "real"))
+    # Pad all channels at once in the input's own type, then take one plane at a time into
+    # reused buffers: on this VM fresh arrays (page faults) and cv2.split cost as much as the DFTs.
+    padded = cv2.copyMakeBorder(
+        image, half_y, size[0] - height - half_y, half_x, size[1] - width - half_x, cv2.BORDER_REFLECT_101
+    )
+    padded = padded[..., None] if padded.ndim == 2 else padded
+    out = np.empty((height, width, padded.shape[2]), dtype=image.dtype)
+    for channel in range(padded.shape[2]):
+        np.copyto(plane, padded[..., channel])
+        cv2.dft(plane, dst=transformed)
+        if real:
+            np.multiply(transformed, spectrum, out=product)
+        else:
+            cv2.mulSpectrums(transformed, spectrum, 0, c=product)
         cv2.idft(product, dst=full, flags=cv2.DFT_SCALE | cv2.DFT_REAL_OUTPUT)
-        out[..., channel] = full[half_y : half_y + height, half_x : half_x + width]
+        window = full[half_y : half_y + height, half_x : half_x + width]
+        out[..., channel] = cv2.convertScaleAbs(window) if image.dtype == np.uint8 else window
     return out[..., 0] if image.ndim == 2 else out
 
 
@@ -113,27 +123,42 @@ def smooth(number: int) -> bool:
 _scratch = threading.local()
 
 
-def scratch(size: tuple[int, int]) -> list[np.ndarray]:
-    """Four float32 work planes of one size, kept per thread between calls."""
-    planes = getattr(_scratch, "planes", {})
-    _scratch.planes = planes
-    if size not in planes:
-        planes[size] = [np.empty(size, dtype=np.float32) for _ in range(4)]
-    return planes[size]
+def scratch(size: tuple[int, int], *names: str) -> list[np.ndarray]:
+    """Named float32 work planes of one size, kept per thread between calls."""
+    planes = getattr(_scratch, "planes", None)
+    if planes is None:
+        planes = _scratch.planes = {}
+    return [planes.setdefault((size, name), np.empty(size, dtype=np.float32)) for name in names]
 
 
-@lru_cache(maxsize=64)
-def kernel_spectrum(kernel_bytes: bytes, kernel_shape: tuple[int, int], size: tuple[int, int]) -> np.ndarray:
-    """Packed DFT of the flipped kernel placed with its centre at the origin of a size-sized plane."""
-    kernel = np.frombuffer(kernel_bytes, dtype=np.float32).reshape(kernel_shape)[::-1, ::-1]
-    plane = np.zeros(size, dtype=np.float32)
-    half_y, half_x = kernel_shape[0] // 2, kernel_shape[1] // 2
-    rows = np.arange(-half_y, kernel_shape[0] - half_y) % size[0]
-    cols = np.arange(-half_x, kernel_shape[1] - half_x) % size[1]
-    plane[np.ix_(rows, cols)] = kernel
-    return cv2.dft(plane)
+@lru_cache(maxsize=32)
+def cached_spectrum(kernel_bytes: bytes, kernel_shape: tuple[int, int], size: tuple[int, int]) -> tuple[np.ndarray, bool]:
+    """kernel_spectrum() in fresh arrays, kept for the next call with the same kernel and size."""
+    kernel = np.frombuffer(kernel_bytes, dtype=np.float32).reshape(kernel_shape)
+    planes = [np.empty(size, dtype=np.float32) for _ in range(3)]
+    return kernel_spectrum(kernel, size, *planes)
 
 
-def to_uint8(image: np.ndarray) -> np.ndarray:
-    """Round and saturate a float image to uint8."""
-    return cv2.convertScaleAbs(image) if image.min() >= 0 else np.clip(np.rint(image), 0, 255).astype(np.uint8)
+def kernel_spectrum(
+    kernel: np.ndarray, size: tuple[int, int], plane: np.ndarray, spectrum: np.ndarray, real: np.ndarray
+) -> tuple[np.ndarray, bool]:
+    """Packed (CCS) DFT of the flipped kernel placed with its centre at the origin of a plane of
+    `size` (written into the three given planes), and whether it is real.
+
+    A point-symmetric kernel (disk, centred line) has a real spectrum; it is then returned with
+    each value repeated in its imaginary slot, so the product with an image spectrum is a plain
+    elementwise multiply (five times cheaper than cv2.mulSpectrums).
+    """
+    flipped = kernel[::-1, ::-1]
+    plane.fill(0.0)
+    half_y, half_x = kernel.shape[0] // 2, kernel.shape[1] // 2
+    rows = np.arange(-half_y, kernel.shape[0] - half_y) % size[0]
+    cols = np.arange(-half_x, kernel.shape[1] - half_x) % size[1]
+    plane[np.ix_(rows, cols)] = flipped
+    cv2.dft(plane, dst=spectrum)
+    if not np.allclose(kernel, flipped, rtol=0, atol=1e-7):
+        return spectrum, False
+    # (a + ib)·K = aK + ibK: a CCS array of ones times the spectrum puts K in both slots.
+    plane.fill(1.0)
+    cv2.mulSpectrums(plane, spectrum, 0, c=real)
+    return real, True

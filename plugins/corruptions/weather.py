@@ -48,7 +48,7 @@ class Snow(PhotometricCorruption):
         cv2.threshold(flakes, 1.0, 1.0, cv2.THRESH_TRUNC, dst=flakes)
         angle = float(rng.uniform(*cfg.angle_deg))
         kernel = line_kernel(float(level(cfg.streak_length, severity)), angle, sigma=float(level(cfg.streak_sigma, severity)))
-        streaks = convolve(flakes, kernel)
+        streaks = convolve(flakes, kernel, reuse=False)
         streaks += streaks[::-1, ::-1]
         streaks *= np.float32(255)
         # keep·x + (1 − keep)·max(x, 1.5·grey + ½) = x + (1 − keep)·max(0, 1.5·grey + ½ − x), in 0..255
