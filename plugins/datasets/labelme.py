@@ -26,7 +26,7 @@ class LabelMeStills(Dataset):
         suffix: str = "256"
         """Folder suffix after the split name: '256' for RoI crops, 'full' for generated full frames."""
 
-    def __init__(self, config: "LabelMeStills.Config") -> None:
+    def __init__(self, config: "LabelMeStills.Config", check_images: bool = True) -> None:
         super().__init__(config)
         root = Path(config.root).expanduser() if config.root else None
         if root is None or not root.is_dir():
@@ -34,7 +34,7 @@ class LabelMeStills(Dataset):
             reason = f"no such folder; set dataset.root; {layout_help('<root>', config.split, config.suffix)}"
             raise BadInputError("labelme dataset", [Problem(shown, reason)])
         self.root = root
-        self.records: list[LabelMeRecord] = scan_split(root, config.split, config.suffix)
+        self.records: list[LabelMeRecord] = scan_split(root, config.split, config.suffix, check_images)
 
     def __len__(self) -> int:
         return len(self.records)

@@ -1,0 +1,1 @@
+"""Procedural renderer of the wheel–rail scene: stills and sequences with exact ground truth."""

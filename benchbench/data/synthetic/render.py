@@ -1,0 +1,349 @@
+"""Rendering a window of a scene's full frame: track bed, rails, wheel, vegetation, then light.
+
+Any window (x, y, w, h) of the 1920×1080 frame can be rendered on its own and gives the same
+picture as that part of the full frame (up to sensor noise at its edges), so RoI crops cost a
+crop's pixels, not a full frame's.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from benchbench.data.synthetic.camera import Camera, clip_near
+from benchbench.data.synthetic.geometry import (
+    RAIL_HEIGHT_MM, SLEEPER_SPACING_MM, keypoints_3d, wheel_inner_face_x, wheel_profile,
+)
+from benchbench.data.synthetic.scene import NOISE_SCALE, Pose, RailInstance, Scene, Tuft
+
+Window = tuple[int, int, int, int]
+SHIFT = 4
+SCALE = float(1 << SHIFT)
+FIELD_STEP = 8
+"""Pixels per sample of the smooth fields (light, fog) before they are upsampled."""
+CIRCLE = np.linspace(0.0, 2.0 * np.pi, 160, endpoint=False)
+
+
+def _rotation(tilt: tuple[float, float, float]) -> np.ndarray:
+    """Rotation matrix of small angles about the camera x, y, z axes."""
+    return cv2.Rodrigues(np.asarray(tilt, dtype=np.float64))[0]
+
+
+def pose_camera(scene: Scene, pose: Pose) -> Camera:
+    """The scene's camera moved by the pose: it rides with the wheel, plus vibration."""
+    base = scene.camera
+    shift = np.asarray(pose.camera_shift, dtype=np.float64) + np.array([pose.wheel_dx, 0.0, 0.0])
+    return Camera(K=base.K, R=_rotation(pose.camera_tilt) @ base.R, C=base.C + shift, width=base.width, height=base.height)
+
+
+def frame_keypoints(scene: Scene, pose: Pose | None = None) -> np.ndarray:
+    """Exact P_w, P_r1, P_r2 (3, 2) float32 in full-frame pixels for a pose."""
+    pose = pose or Pose()
+    points = keypoints_3d(scene.params.rail, scene.params.wheel, pose.wheel_dx, pose.wheel_dy)
+    return pose_camera(scene, pose).project(points).astype(np.float32)
+
+
+class Painter:
+    """Draws shaded world polygons into one window of the frame."""
+
+    def __init__(self, scene: Scene, camera: Camera, window: Window, canvas: np.ndarray) -> None:
+        self.scene, self.camera, self.canvas = scene, camera, canvas
+        self.offset = np.array(window[:2], dtype=np.float64)
+        light = scene.params.light
+        self.sun = np.asarray(light.sun)
+
+    def shade(self, albedo: np.ndarray | tuple, normal: np.ndarray, point: np.ndarray, gloss: float = 0.0) -> tuple:
+        """Colour (0..255) of a surface: ambient, sun and the camera's LED, plus a glint for polished steel."""
+        n = normal / (np.linalg.norm(normal) + 1e-12)
+        view = self.camera.C - point
+        view /= np.linalg.norm(view) + 1e-12
+        diffuse = 0.45 + 0.45 * max(0.0, float(n @ self.sun)) + 0.35 * max(0.0, float(n @ view))
+        half = self.sun + view
+        half /= np.linalg.norm(half) + 1e-12
+        glint = gloss * max(0.0, float(n @ half)) ** 12
+        rgb = np.clip((np.asarray(albedo) * diffuse + glint) * 255.0, 0, 255)
+        return tuple(float(c) for c in rgb)
+
+    def _pixels(self, points: np.ndarray) -> np.ndarray:
+        """Fixed-point window pixel coordinates of world points."""
+        px = self.camera.project(points) - self.offset
+        return np.round(np.clip(px, -1e6, 1e6) * SCALE).astype(np.int32)
+
+    def polygon(self, points: np.ndarray, colour: tuple) -> None:
+        """Fill a planar world polygon, clipped to the part in front of the camera."""
+        clipped = clip_near(points, self.camera)
+        if len(clipped) >= 3:
+            cv2.fillPoly(self.canvas, [self._pixels(clipped)], colour, cv2.LINE_AA, SHIFT)
+
+    def hull(self, points: np.ndarray, colour: tuple) -> None:
+        """Fill the convex hull of the images of world points in front of the camera."""
+        points = points[self.camera.depth(points) > 30.0]
+        if len(points) >= 3:
+            hull = cv2.convexHull(self._pixels(points))
+            cv2.fillPoly(self.canvas, [hull], colour, cv2.LINE_AA, SHIFT)
+
+    def blades(self, tufts: list[Tuft], track_mm: float, span: tuple[float, float]) -> None:
+        """Draw grass blades, scrolled along the track by track_mm (wrapping over span)."""
+        for tuft in tufts:
+            pts = tuft.blades.copy()
+            length = span[1] - span[0]
+            pts[..., 2] = (pts[..., 2] - track_mm - span[0]) % length + span[0]
+            pts[..., 2] += tuft.blades[..., 2] - tuft.blades[:, :1, 2]  # keep each blade's own lean
+            flat = pts.reshape(-1, 3)
+            depth = self.camera.depth(flat).reshape(pts.shape[:2])
+            if np.any(depth[:, 0] < 60.0):
+                continue
+            px = self._pixels(flat).reshape(pts.shape[0], pts.shape[1], 2)
+            thickness = max(1, int(round(self.camera.focal * tuft.width_mm / float(depth[:, 0].mean()))))
+            colour = self.shade(np.asarray(tuft.colour) / 255.0, np.array([0.0, 1.0, -0.3]), flat[0])
+            cv2.polylines(self.canvas, list(px), False, colour, thickness, cv2.LINE_AA, SHIFT)
+
+
+def _rail_frame(rail: RailInstance) -> tuple[np.ndarray, np.ndarray]:
+    """Unit vectors of a rail: across it (profile X) and along it."""
+    along = np.array([np.sin(rail.yaw), 0.0, np.cos(rail.yaw)])
+    across = np.array([np.cos(rail.yaw), 0.0, -np.sin(rail.yaw)])
+    return across, along
+
+
+def _rail_colours(scene: Scene, rail: RailInstance, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
+    """Albedo and gloss of one face of a rail cross-section between profile points a and b."""
+    params = scene.params.rail
+    mid = (a + b) / 2
+    rust = np.asarray(params.rust)
+    if mid[1] > -3.5 - params.crown:
+        lo, hi = params.band_centre - params.band_width / 2, params.band_centre + params.band_width / 2
+        if rail.worn_band and lo - 0.01 <= mid[0] <= hi + 0.01:
+            return np.asarray(params.band), 0.9
+        return rust * 0.5 + np.asarray(params.band) * 0.35, 0.2
+    if rail.worn_band and mid[0] < 1.0 and mid[1] > -12.0:
+        return np.asarray(params.band) * 0.8, 0.5  # gauge corner polished by flanges
+    return rust * (0.85 if mid[1] > -params.head_depth else 0.7), 0.05
+
+
+def draw_rail(p: Painter, rail: RailInstance, ground_y: float) -> None:
+    """A rail as its extruded cross-section: visible faces, far to near; faces below ground cut off."""
+    across, along = _rail_frame(rail)
+    origin = np.array([rail.x, 0.0, 0.0])
+    up = np.array([0.0, 1.0, 0.0])
+    profile = rail.profile
+    faces = []
+    for i in range(len(profile)):
+        a, b = profile[i].copy(), profile[(i + 1) % len(profile)].copy()
+        if a[1] < ground_y and b[1] < ground_y:
+            continue
+        for q, r in ((a, b), (b, a)):
+            if q[1] < ground_y:
+                q[:] = r + (q - r) * (r[1] - ground_y) / (r[1] - q[1])
+        t = b - a
+        normal = -t[1] * across + t[0] * up
+        mid = origin + (a[0] + b[0]) / 2 * across + (a[1] + b[1]) / 2 * up
+        # a face is seen where it turns towards the camera at the wheel's cross-section
+        if normal @ (p.camera.C - (mid + along * 0.0)) <= 0:
+            continue
+        dist = np.linalg.norm((p.camera.C - mid)[:2])
+        faces.append((dist, a, b, normal, mid))
+    faces.sort(key=lambda f: -f[0])
+    for _, a, b, normal, mid in faces:
+        pa = origin + a[0] * across + a[1] * up
+        pb = origin + b[0] * across + b[1] * up
+        quad = np.stack([pa + rail.z_from * along, pb + rail.z_from * along, pb + rail.z_to * along, pa + rail.z_to * along])
+        albedo, gloss = _rail_colours(p.scene, rail, a, b)
+        p.polygon(quad, p.shade(albedo, normal, mid + along * 300.0, gloss))
+
+
+def draw_fastenings(p: Painter, rail: RailInstance, pose: Pose, gauge_side: bool, z_max: float = 4500.0) -> None:
+    """Clips holding the rail foot on each sleeper (on one side of the web), scrolled with the track."""
+    phase = p.scene.texture.sleeper_phase
+    if phase is None or not rail.clips:
+        return
+    across, along = _rail_frame(rail)
+    up = np.array([0.0, 1.0, 0.0])
+    m = p.scene.params.rail.head_width / 2
+    x_lo, x_hi = (m - 75.0 - 30.0, m - 75.0 + 28.0) if gauge_side else (m + 75.0 - 28.0, m + 75.0 + 30.0)
+    y_lo, y_hi = -RAIL_HEIGHT_MM + 8.0, -RAIL_HEIGHT_MM + 40.0
+    side_x = x_lo if gauge_side else x_hi
+    base = np.array([rail.x, 0.0, 0.0])
+    albedo = np.array([0.16, 0.15, 0.14]) if gauge_side else np.array([0.2, 0.17, 0.12])
+    here = base + along * 500.0
+    colours = (
+        p.shade(albedo, -across if gauge_side else across, here),
+        p.shade(albedo, -along, here),
+        p.shade(albedo * 1.2, up, here, 0.15),
+    )
+    # corners of one clip relative to its z: side face, front face, top face
+    unit = np.array([
+        [(side_x, y_lo, 0), (side_x, y_lo, 1), (side_x, y_hi, 1), (side_x, y_hi, 0)],
+        [(x_lo, y_lo, 0), (x_hi, y_lo, 0), (x_hi, y_hi, 0), (x_lo, y_hi, 0)],
+        [(x_lo, y_hi, 0), (x_hi, y_hi, 0), (x_hi, y_hi, 1), (x_lo, y_hi, 1)],
+    ], dtype=np.float64)
+    length = 70.0 + pose.blur_mm
+    first = (phase - pose.track_mm) % SLEEPER_SPACING_MM - SLEEPER_SPACING_MM
+    zs = np.arange(first, min(rail.z_to, z_max), SLEEPER_SPACING_MM) - 35.0
+    zs = zs[zs > rail.z_from]
+    if len(zs) == 0:
+        return
+    local = unit[None].repeat(len(zs), 0)
+    local[..., 2] = zs[:, None, None] + local[..., 2] * length
+    world = base + local[..., 0:1] * across + local[..., 1:2] * up + local[..., 2:3] * along
+    flat = world.reshape(-1, 3)
+    keep = (p.camera.depth(flat).reshape(len(zs), -1) > 50.0).all(axis=1)
+    px = p._pixels(flat).reshape(len(zs), 3, 4, 2)[keep]
+    for face in range(3):
+        cv2.fillPoly(p.canvas, list(px[:, face]), colours[face], cv2.LINE_AA, SHIFT)
+
+
+def draw_wheel(p: Painter, pose: Pose) -> None:
+    """The wheel as a body of revolution: tread and flange frustums outer to inner, then its inner face."""
+    wheel = p.scene.params.wheel
+    xb = wheel_inner_face_x(wheel) + pose.wheel_dx
+    cy = wheel.radius + pose.wheel_dy
+    profile = wheel_profile(wheel)
+    cos, sin = np.cos(CIRCLE), np.sin(CIRCLE)
+    toward = np.array([0.0, -0.6, -0.8])  # the rim faces the camera low and behind the axle
+
+    def ring(dx: float, dr: float) -> np.ndarray:
+        r = wheel.radius + dr
+        return np.stack([np.full_like(cos, xb + dx), cy - r * cos, r * sin], axis=1)
+
+    tread_start = wheel.flange_thickness + 14.0
+    for i in range(len(profile) - 2, -1, -1):
+        (x0, r0), (x1, r1) = profile[i], profile[i + 1]
+        t = np.array([x1 - x0, r1 - r0])
+        normal = np.array([-t[1], 0.0, 0.0]) + t[0] * toward
+        mid_x = (x0 + x1) / 2
+        if tread_start <= mid_x <= tread_start + 70.0:
+            albedo, gloss = np.asarray(wheel.tread), 0.8
+        elif mid_x < tread_start:
+            albedo, gloss = np.asarray(wheel.steel) * 1.15, 0.3
+        else:
+            albedo, gloss = np.asarray(wheel.steel) * 0.9, 0.1
+        point = np.array([xb + mid_x, cy - wheel.radius, -wheel.radius * 0.3])
+        p.hull(np.concatenate([ring(x0, r0), ring(x1, r1)]), p.shade(albedo, normal, point, gloss))
+    face_normal = np.array([-1.0, 0.0, 0.0])
+    point = np.array([xb, cy - wheel.radius, -wheel.radius * 0.3])
+    rust = np.array([0.33, 0.2, 0.12])
+    steel = np.asarray(wheel.steel)
+    face = steel * (1 - 0.6 * wheel.face_rust) + rust * 0.6 * wheel.face_rust
+    p.hull(ring(0.0, profile[0][1]), p.shade(face, face_normal, point, 0.1))
+    p.hull(ring(-3.0, -wheel.rim_ring), p.shade(face * 0.8, face_normal, point, 0.05))
+    p.hull(ring(-12.0, -wheel.radius * 0.62), p.shade(face * 0.65, face_normal, point))
+
+
+def draw_platform(p: Painter, x: float, ground_y: float) -> None:
+    """A platform wall beside the track on the field side, with its lighter coping and edge line."""
+    face = np.array([-1.0, 0.0, 0.0])
+    z0, z1 = -1500.0, 9000.0
+    wall = np.array([[x, ground_y - 50, z0], [x, 640.0, z0], [x, 640.0, z1], [x, ground_y - 50, z1]])
+    p.polygon(wall, p.shade(np.array([0.55, 0.53, 0.5]), face, wall[0] + np.array([0, 0, 1500.0])))
+    coping = np.array([[x - 60, 640.0, z0], [x - 60, 760.0, z0], [x - 60, 760.0, z1], [x - 60, 640.0, z1]])
+    p.polygon(coping, p.shade(np.array([0.75, 0.74, 0.7]), face, coping[0] + np.array([0, 0, 1500.0])))
+    line = np.array([[x - 61, 700.0, z0], [x - 61, 740.0, z0], [x - 61, 740.0, z1], [x - 61, 700.0, z1]])
+    p.polygon(line, p.shade(np.array([0.85, 0.75, 0.15]), face, line[0] + np.array([0, 0, 1500.0])))
+
+
+def _grid(window: Window) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
+    """Full-frame pixel coordinates of a coarse grid over the window, and its shape."""
+    x, y, w, h = window
+    gw, gh = w // FIELD_STEP + 2, h // FIELD_STEP + 2
+    xs = x + (np.arange(gw) - 0.5) * FIELD_STEP + (FIELD_STEP - 1) / 2
+    ys = y + (np.arange(gh) - 0.5) * FIELD_STEP + (FIELD_STEP - 1) / 2
+    gx, gy = np.meshgrid(xs, ys)
+    return gx, gy, (gw, gh)
+
+
+def _upsample(field: np.ndarray, window: Window) -> np.ndarray:
+    """A coarse field from _grid at the window's full resolution (same dtype and channels)."""
+    # grid sample k sits at window pixel (k - 0.5)·step + (step - 1)/2, so k = x/step + 0.5 - (step - 1)/(2·step)
+    offset = 0.5 - (FIELD_STEP - 1) / (2.0 * FIELD_STEP)
+    m = np.array([[1.0 / FIELD_STEP, 0, offset], [0, 1.0 / FIELD_STEP, offset]], dtype=np.float64)
+    if field.dtype == np.float64:
+        field = field.astype(np.float32)
+    return cv2.warpAffine(field, m, (window[2], window[3]), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                          borderMode=cv2.BORDER_REPLICATE)
+
+
+def _blend_band(canvas: np.ndarray, weight: np.ndarray, colour: tuple[int, int, int], window: Window) -> None:
+    """Blend the canvas towards a colour by a coarse weight field (0..1), only where it is not 0."""
+    rows = np.flatnonzero(weight.max(axis=1) > 0.0)
+    if len(rows) == 0:
+        return
+    last = min(window[3], (int(rows[-1]) + 1) * FIELD_STEP)
+    band = _upsample(weight, (window[0], window[1], window[2], last))
+    w64 = np.round(band * 64.0).astype(np.uint8)
+    w64 = cv2.merge([w64, w64, w64])
+    part = canvas[:last]
+    kept = cv2.multiply(part, cv2.subtract(np.full_like(w64, 64), w64), scale=1 / 64.0)
+    far = cv2.multiply(np.full_like(part, colour, dtype=np.uint8), w64, scale=1 / 64.0)
+    canvas[:last] = cv2.add(kept, far)
+
+
+def draw_ground(p: Painter, pose: Pose, window: Window) -> None:
+    """The track bed: its texture warped onto the ground plane, fogged far away, sky above the horizon."""
+    scene, camera = p.scene, p.camera
+    tex = scene.texture
+    image = scene.ground_image(pose.blur_mm)
+    z0 = -1000.0 - (pose.track_mm % tex.period_mm)
+    s = tex.texel_mm
+    H = camera.plane_homography(np.array([tex.x0, scene.ground_y, z0]), np.array([s, 0, 0.0]), np.array([0, 0, s]))
+    # texel (c, r) has its centre at c, r: the homography maps those centres to pixel centres
+    T = np.array([[1.0, 0, -window[0]], [0, 1.0, -window[1]], [0, 0, 1.0]]) @ H
+    cv2.warpPerspective(image, T, (window[2], window[3]), dst=p.canvas, flags=cv2.INTER_LINEAR,
+                        borderMode=cv2.BORDER_CONSTANT, borderValue=scene.far_colour)
+    gx, gy, _ = _grid(window)
+    rays = np.stack([gx, gy, np.ones_like(gx)], -1) @ np.linalg.inv(camera.K).T @ camera.R
+    below = rays[..., 1] < -1e-6
+    t = np.where(below, (scene.ground_y - camera.C[1]) / np.where(below, rays[..., 1], -1.0), np.inf)
+    dist = np.where(below, t * np.hypot(rays[..., 0], rays[..., 2]), np.inf)
+    _blend_band(p.canvas, np.clip((dist - 3500.0) / 3500.0, 0.0, 1.0), scene.far_colour, window)
+
+
+def apply_light(scene: Scene, pose: Pose, window: Window, canvas: np.ndarray) -> np.ndarray:
+    """Exposure, LED fall-off, shadow edge, grime and colour cast; then sensor noise and blur; uint8 RGB."""
+    light = scene.params.light
+    cam = scene.params.camera
+    gx, gy, _ = _grid(window)
+    r2 = (gx - cam.width / 2) ** 2 + (gy - cam.height / 2) ** 2
+    illum = light.exposure * pose.light * (1.0 + light.led * np.exp(-r2 / (2 * light.led_sigma**2)))
+    a, b, c = light.shadow_line
+    if a or b:
+        illum *= 1.0 - light.shadow_depth / (1.0 + np.exp(-(a * gx + b * gy + c) / 25.0))
+    step = cam.width / scene.grime.shape[1]
+    gi = np.clip((gy / step).astype(int), 0, scene.grime.shape[0] - 1)
+    gj = np.clip((gx / step).astype(int), 0, scene.grime.shape[1] - 1)
+    illum *= 1.0 + 0.12 * scene.grime[gi, gj]
+    # light in fixed point: 64 is a gain of 1 (gains up to 4)
+    gains = np.clip(illum[..., None] * np.asarray(light.tint) * 64.0, 0, 255).astype(np.uint8)
+    field = _upsample(gains, window)
+    out = cv2.multiply(canvas, field, scale=1 / 64.0)
+    sigma = light.noise * (0.7 + 0.35 / max(light.exposure * pose.light, 0.05))
+    out = cv2.addWeighted(out, 1.0, scene.noise_window(window), sigma / NOISE_SCALE, 0.0, dtype=cv2.CV_8U)
+    if light.blur > 0.3:
+        out = cv2.GaussianBlur(out, (0, 0), light.blur)
+    return out
+
+
+def render(scene: Scene, pose: Pose | None = None, window: Window | None = None) -> np.ndarray:
+    """One window (default: the full frame) of the scene in a pose, H×W×3 uint8 RGB."""
+    pose = pose or Pose()
+    cam = scene.params.camera
+    window = window or (0, 0, cam.width, cam.height)
+    camera = pose_camera(scene, pose)
+    canvas = np.empty((window[3], window[2], 3), dtype=np.uint8)
+    p = Painter(scene, camera, window, canvas)
+    draw_ground(p, pose, window)
+    if scene.platform_x is not None:
+        draw_platform(p, scene.platform_x, scene.ground_y)
+    rail_w = scene.params.rail.head_width
+    span = (-300.0, 3000.0)
+    p.blades([t for t in scene.tufts if t.blades[0, 0, 0] > rail_w / 2], pose.track_mm, span)
+    for rail in sorted(scene.rails, key=lambda r: -abs(r.x + rail_w / 2 - camera.C[0])):
+        draw_fastenings(p, rail, pose, gauge_side=False)
+        draw_rail(p, rail, scene.ground_y)
+        draw_fastenings(p, rail, pose, gauge_side=True)
+    gauge_tufts = [t for t in scene.tufts if t.blades[0, 0, 0] <= rail_w / 2]
+    p.blades([t for t in gauge_tufts if t.blades[0, 0, 2] > 0], pose.track_mm, span)
+    draw_wheel(p, pose)
+    p.blades([t for t in gauge_tufts if t.blades[0, 0, 2] <= 0], pose.track_mm, span)
+    p.blades(pose.occluders, 0.0, (-1e9, 1e9))
+    return apply_light(scene, pose, window, canvas)

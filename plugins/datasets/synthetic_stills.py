@@ -1,0 +1,66 @@
+"""`dataset=synthetic_stills`: the embedded default — rendered wheel–rail stills with exact points."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Iterator
+
+from benchbench.contracts import Dataset, PluginConfig, Sample
+from benchbench.data.synthetic.params import BACKGROUNDS
+from benchbench.data.synthetic.stills import StillsSpec, generate_stills
+from benchbench_plugins.datasets.labelme import LabelMeStills
+
+
+class SyntheticStills(Dataset):
+    """256×256 RoI crops (kind=crop) or 1920×1080 full frames (kind=full) of generated scenes.
+
+    Generated once per parameter set into <cache>/synthetic/stills-<hash>/ in the paper's
+    LabelMe layout, then read like any user's LabelMe folder.
+    """
+
+    @dataclass
+    class Config(PluginConfig):
+        split: str = "test"
+        """train, val or test."""
+        n_scenes: int = 767
+        crops_per_scene: int = 5
+        split_ratios: list[float] = field(default_factory=lambda: [6.0, 2.0, 2.0])
+        seed: int = 0
+        mm_per_px_min: float = 0.6
+        mm_per_px_max: float = 1.0
+        backgrounds: list[str] = field(default_factory=lambda: list(BACKGROUNDS))
+        kind: str = "crop"
+        """crop: 256×256 RoI crops; full: full frames with their RoI box in meta.roi_box."""
+        cache_dir: str = ""
+        """Empty: $BENCHBENCH_CACHE, else <repo>/cache."""
+        workers: int = 0
+        """Processes used to generate (0: one per core)."""
+
+    def __init__(self, config: "SyntheticStills.Config") -> None:
+        super().__init__(config)
+        if config.kind not in ("crop", "full"):
+            raise ValueError(f"synthetic_stills kind must be 'crop' or 'full', got {config.kind!r}")
+        self.spec = StillsSpec(
+            n_scenes=config.n_scenes, crops_per_scene=config.crops_per_scene,
+            split_ratios=list(config.split_ratios), seed=config.seed,
+            mm_per_px_min=config.mm_per_px_min, mm_per_px_max=config.mm_per_px_max,
+            backgrounds=list(config.backgrounds),
+        )
+        self.root = generate_stills(self.spec, config.cache_dir or None, config.workers)
+        reader_config = LabelMeStills.Config(
+            name="labelme", root=str(self.root), split=config.split,
+            suffix="256" if config.kind == "crop" else "full",
+        )
+        self._reader = LabelMeStills(reader_config, check_images=False)
+
+    def __len__(self) -> int:
+        return len(self._reader)
+
+    def __iter__(self) -> Iterator[Sample]:
+        for sample in self._reader:
+            sample.meta.source = f"synthetic_stills:{sample.meta.source}"
+            yield sample
+
+    def fingerprint(self) -> str:
+        """Hash of the generation parameters and generator version, with the split and kind."""
+        return f"{self.root.name}:{self.config.split}:{self.config.kind}"
