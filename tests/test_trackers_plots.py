@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 
 from benchbench.config import build_plugin
-from benchbench.plots.__main__ import main
+from benchbench.plots.__main__ import main, tracker_label
 from benchbench.plots.trajectory import TrackedRun, corner_intervals, plot_trajectory
 from benchbench.plots.video import VERDICT_COLOURS, draw_tracked_frame, write_tracked_video
 from planted_trajectories import plant, frames_table
@@ -56,6 +56,13 @@ def test_trajectory_of_one_sequence_and_range(tmp_path):
     main(["trajectory", str(runs[0]), "--sequence", "seq_b", "--frames", "50:150"])
     image = cv2.imread(str(runs[0] / "trajectory.png"))
     assert image is not None and image.shape[0] < 600  # one panel
+
+
+def test_legend_labels(tmp_path):
+    runs = tables(tmp_path)
+    assert tracker_label(runs[1] / "predictions.csv") == "tracker kalman"  # from the run's Hydra config
+    assert tracker_label(tmp_path / "e2e_kalman.csv") == "e2e_kalman"
+    assert main(["trajectory", str(runs[0]), "--label", "a", "--label", "b"]) == 2  # more labels than runs
 
 
 def test_trajectory_refuses_unknown_sequences_and_stills(tmp_path):

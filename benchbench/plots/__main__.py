@@ -24,13 +24,13 @@ def find_table(path: Path) -> Path:
 
 
 def tracker_label(table: Path) -> str:
-    """The tracker's name from the run folder's Hydra config (.hydra/config.yaml), else the folder's name."""
+    """The tracker's name from the run folder's Hydra config (.hydra/config.yaml), else the file's or folder's name."""
     config = table.parent / ".hydra" / "config.yaml"
     if config.is_file():
         name = OmegaConf.select(OmegaConf.load(config), "tracker.name")
         if name:
             return f"tracker {name}"
-    return table.parent.name or table.stem
+    return table.parent.name if table.stem == "predictions" else table.stem
 
 
 def frame_range(text: str) -> tuple[int, int]:
@@ -55,6 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
     trajectory.add_argument("--out", type=Path, help="PNG to write (default: trajectory.png beside the first table)")
     trajectory.add_argument("--sequence", action="append", help="only this sequence (repeatable; default: all)")
     trajectory.add_argument("--frames", type=frame_range, help="frame range A:B (inclusive), e.g. 2700:3000")
+    trajectory.add_argument("--label", action="append", help="legend name of each run in order (default: its tracker)")
     return parser
 
 
@@ -65,7 +66,11 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         tables = [find_table(path) for path in args.runs]
-        runs = [TrackedRun(frames=read_frames(table), label=tracker_label(table)) for table in tables]
+        labels = args.label or []
+        if len(labels) > len(tables):
+            raise ValueError(f"{len(labels)} labels for {len(tables)} runs")
+        labels += [tracker_label(table) for table in tables[len(labels):]]
+        runs = [TrackedRun(frames=read_frames(table), label=label) for table, label in zip(tables, labels)]
         out = args.out or tables[0].parent / "trajectory.png"
         print(plot_trajectory(runs, out, sequences=args.sequence, frame_range=args.frames))
     except (FileNotFoundError, ValueError) as exc:
