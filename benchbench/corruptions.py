@@ -16,6 +16,10 @@ from benchbench.registry import PluginError, names
 SEVERITIES = (1, 3, 5)
 GRID_PARAMS: dict[str, dict[str, Any]] = {"random_crop": {"stay_inside_image": False}}
 """Config overrides for the grid: a crop is no larger than the output, so random_crop pads."""
+DATASET_PARAMS: dict[str, dict[str, Any]] = {
+    "synthetic_stills": {"n_scenes": 12, "crops_per_scene": 1, "split": "test", "workers": 1},
+}
+"""Defaults under --dataset-param: generate a few scenes only, not the full benchmark set."""
 
 
 def default_names() -> list[str]:
@@ -35,15 +39,17 @@ def parse_value(text: str) -> Any:
     return OmegaConf.create({"v": text}).v if not text.startswith(("[", "{")) else OmegaConf.to_object(OmegaConf.create(f"v: {text}")).get("v")
 
 
-def dataset_crop(name: str, params: dict[str, Any]) -> tuple[np.ndarray, np.ndarray | None]:
-    """The image and keypoints of the first sample of a dataset plugin."""
-    dataset = build_plugin("dataset", {"name": name, **params})
-    sample = next(iter(dataset))
-    return sample.image, sample.keypoints
+def dataset_crop(name: str, params: dict[str, Any], index: int) -> tuple[np.ndarray, np.ndarray | None]:
+    """The image and keypoints of sample `index` of a dataset plugin."""
+    dataset = build_plugin("dataset", {"name": name, **DATASET_PARAMS.get(name, {}), **params})
+    for position, sample in enumerate(dataset):
+        if position == index:
+            return sample.image, sample.keypoints
+    raise IndexError(f"dataset {name!r} has no sample {index}")
 
 
 def source_image(args: argparse.Namespace) -> tuple[np.ndarray, np.ndarray | None, str]:
-    """The crop to corrupt: --image if given, else the dataset's first sample, else a drawn sketch."""
+    """The crop to corrupt: --image if given, else --sample of --dataset, else a drawn sketch."""
     if args.image:
         bgr = cv2.imread(str(args.image), cv2.IMREAD_COLOR)
         if bgr is None:
@@ -51,9 +57,9 @@ def source_image(args: argparse.Namespace) -> tuple[np.ndarray, np.ndarray | Non
         return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), None, str(args.image)
     params = dict(kv.split("=", 1) for kv in args.dataset_param)
     try:
-        image, keypoints = dataset_crop(args.dataset, {k: parse_value(v) for k, v in params.items()})
-        return image, keypoints, f"dataset {args.dataset}"
-    except (PluginError, StopIteration) as exc:
+        image, keypoints = dataset_crop(args.dataset, {k: parse_value(v) for k, v in params.items()}, args.sample)
+        return image, keypoints, f"sample {args.sample} of dataset {args.dataset}"
+    except (PluginError, IndexError) as exc:
         from benchbench.scene_sketch import sketch_wheel_rail
 
         print(f"benchbench.corruptions: dataset {args.dataset!r} unavailable ({exc}); using a drawn sketch", file=sys.stderr)
@@ -96,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
         "grid",
         help="write a PNG grid of corruptions × severities on one crop",
         description="Write a PNG with every corruption (or --names) at --severities on one crop: the "
-        "first sample of --dataset (a crop with its keypoints, marked on the geometric rows), or "
+        "--sample of --dataset (a crop with its keypoints, marked on the geometric rows), or "
         "--image, or a drawn sketch where the dataset cannot be built. Each row uses one seed, so "
         "the same random draw is shown growing stronger.",
     )
@@ -104,7 +110,9 @@ def main(argv: list[str] | None = None) -> int:
     sub.add_argument("--image", type=Path, help="corrupt this image file instead of a dataset sample")
     sub.add_argument("--dataset", default="synthetic_stills", help="dataset plugin giving the crop (default: %(default)s)")
     sub.add_argument("--dataset-param", action="append", default=[], metavar="KEY=VALUE",
-                     help="a field of the dataset's config, repeatable (e.g. split=test)")
+                     help="a field of the dataset's config, repeatable (synthetic_stills defaults to "
+                     "a small test set: n_scenes=12 crops_per_scene=1 split=test)")
+    sub.add_argument("--sample", type=int, default=0, help="which sample of the dataset (default: %(default)s)")
     sub.add_argument("--names", nargs="+", help="corruptions to show (default: all but none and mixed)")
     sub.add_argument("--severities", nargs="+", type=int, default=list(SEVERITIES), help="default: 1 3 5")
     sub.add_argument("--seed", type=int, default=0, help="seed of the random draws (default: %(default)s)")

@@ -164,6 +164,16 @@ def test_brightness_and_darkness_move_lightness_only(scene):
     assert cv2.cvtColor(dark, cv2.COLOR_RGB2HLS)[..., 1].mean() == pytest.approx(0.65 * lightness.mean(), abs=3)
 
 
+def test_relighting_keeps_colours_natural(scene):
+    """Brightness keeps chroma (no vivid noise in lifted shadows); darkness scales it like light."""
+    image = scene[0]
+    chroma = lambda x: (x.max(axis=2).astype(float) - x.min(axis=2)).mean()
+    bright, _ = corruption("brightness")(image, 3, np.random.default_rng(0))
+    dark, _ = corruption("darkness")(image, 3, np.random.default_rng(0))
+    assert chroma(bright) == pytest.approx(chroma(image), rel=0.12)
+    assert chroma(dark) == pytest.approx(0.5 * chroma(image), rel=0.12)
+
+
 def test_weather_whitens_and_dirt_darkens(scene):
     image = scene[0]
     for name in ("fog", "frost", "snow"):
@@ -172,7 +182,7 @@ def test_weather_whitens_and_dirt_darkens(scene):
     bright = np.full((256, 256, 3), 190, np.uint8)
     dirty, _ = corruption("occlusion")(bright, 4, np.random.default_rng(5))
     assert bright.mean() - dirty.mean() > 3
-    assert dirty.min() < 100
+    assert dirty.min() < 155
 
 
 def test_corruptions_work_on_full_frames():

@@ -25,8 +25,8 @@ class Occlusion(PhotometricCorruption):
         opacity: list[float] = field(default_factory=lambda: [0.75, 0.97])
         softness: float = 0.25
         """Edge blur σ as a share of the blob radius."""
-        colour: list[int] = field(default_factory=lambda: [62, 52, 42])
-        colour_jitter: int = 25
+        colour: list[int] = field(default_factory=lambda: [95, 85, 70])
+        colour_jitter: int = 45
         mask_scale: int = 4
         """The mask is drawn at 1/mask_scale resolution (it is blurred anyway)."""
 
