@@ -29,10 +29,13 @@ def test_loaded_classes_derive_from_their_axis():
     assert issubclass(get_plugin_class("detector", "template_line"), Detector)
 
 
-def write_package(root: Path, name: str, entry_points: dict[str, str], modules: dict[str, str]) -> Path:
-    """A tiny installable package with the given entry points (group -> 'name = target' lines)."""
+def write_package(root: Path, name: str, entry_points: dict[str, dict[str, str]], modules: dict[str, str]) -> Path:
+    """A tiny installable package with the given entry points ({group: {name: "module:attr"}})."""
     root.mkdir(parents=True)
-    groups = "\n".join(f'[project.entry-points."{group}"]\n{lines}\n' for group, lines in entry_points.items())
+    groups = "\n".join(
+        f'[project.entry-points."{group}"]\n' + "".join(f'{ep} = "{target}"\n' for ep, target in eps.items())
+        for group, eps in entry_points.items()
+    )
     (root / "pyproject.toml").write_text(textwrap.dedent(f"""\
         [build-system]
         requires = ["setuptools>=68"]
@@ -54,7 +57,7 @@ def write_package(root: Path, name: str, entry_points: dict[str, str], modules: 
 def test_broken_plugin_is_listed_with_its_error_and_others_load(tmp_path):
     broken = write_package(
         tmp_path / "broken", "bb-broken-plugin",
-        {"benchbench.detectors": "shattered = bb_shattered:Detector\nnot_a_detector = bb_wrongtype:Thing"},
+        {"benchbench.detectors": {"shattered": "bb_shattered:Detector", "not_a_detector": "bb_wrongtype:Thing"}},
         {"bb_shattered": "raise ImportError('needs libfoo 3')\n", "bb_wrongtype": "class Thing: pass\n"},
     )
     python = make_venv(tmp_path / "venv", EXAMPLE_PLUGIN, broken)
@@ -73,7 +76,7 @@ def test_broken_plugin_is_listed_with_its_error_and_others_load(tmp_path):
 def test_same_name_in_one_group_names_both_distributions(tmp_path):
     clash = write_package(
         tmp_path / "clash", "bb-clashing-plugin",
-        {"benchbench.detectors": "example_edges = bb_clash:Edges"},
+        {"benchbench.detectors": {"example_edges": "bb_clash:Edges"}},
         {"bb_clash": "from bbexample.detector import StrongestEdges as Edges\n"},
     )
     python = make_venv(tmp_path / "venv", EXAMPLE_PLUGIN, clash)
