@@ -5,7 +5,7 @@ from __future__ import annotations
 import itertools
 import time
 import traceback
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator
@@ -81,7 +81,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict[str, Any]:
         if existing is not None:
             existing["skipped"] = True
             return existing
-        record["metrics"], record["timings"], frames = evaluate(stages, cfg)
+        record["metrics"], record["timings"], frames = evaluate(stages, cfg, run_dir)
         predictions = run_dir / "predictions.csv"
         frames.to_csv(predictions, index=False)
         record["artifacts"]["predictions"] = str(predictions)
@@ -98,23 +98,27 @@ def run(cfg: DictConfig, run_dir: Path) -> dict[str, Any]:
     return record
 
 
-def evaluate(stages: Stages, cfg: DictConfig) -> tuple[dict[str, float], dict[str, float], pd.DataFrame]:
+def evaluate(stages: Stages, cfg: DictConfig, run_dir: Path) -> tuple[dict[str, float], dict[str, float], pd.DataFrame]:
     """Push every sample through the stages; metrics, timings and the per-frame table."""
     fit_split = getattr(stages.detector, "fit_split", None)
     if fit_split:
         train_cfg = OmegaConf.merge(cfg.dataset, {"split": fit_split})
         stages.detector.fit(list(build_plugin("dataset", train_cfg)))
-    predict = make_predict(stages.detector, stages.backend)
+    loop = Loop(
+        stages=stages,
+        predict=make_predict(stages.detector, stages.backend),
+        detector_size=getattr(stages.detector, "input_size", None),
+        batch_size=cfg.batch_size,
+        video_dir=run_dir / "videos" if cfg.output.video else None,
+    )
     samples = itertools.islice(iter(stages.dataset), cfg.limit) if cfg.limit else iter(stages.dataset)
     total = min(len(stages.dataset), cfg.limit) if cfg.limit else len(stages.dataset)
     rows: list[dict[str, Any]] = []
-    clock = _Clock()
-    detector_size = getattr(stages.detector, "input_size", None)
     # Reading counts towards the pipeline's time, corrupting does not: it stands for the world.
-    corrupted = corrupt_all(clock.timed(samples), stages.corruption, cfg.corruption.severity, cfg.seed)
+    corrupted = corrupt_all(loop.clock.timed(samples), stages.corruption, cfg.corruption.severity, cfg.seed)
     with tqdm(total=total, desc="frames", unit="frame", leave=False) as bar:
         for group in group_by_sequence(corrupted):
-            rows.extend(run_group(group, stages, predict, detector_size, cfg.batch_size, clock))
+            rows.extend(loop.run_group(group))
             bar.update(len(rows) - bar.n)
     if not rows:
         raise ValueError(f"dataset {stages.dataset.config.name!r} yielded no samples")
@@ -122,10 +126,11 @@ def evaluate(stages: Stages, cfg: DictConfig) -> tuple[dict[str, float], dict[st
     frames = pd.concat([frames] + [full_frame_columns(frames, p) for p in ("gt", "raw", "pred")], axis=1)
     metrics = frame_metrics(frames)
     metrics.update(stages.detector.complexity())
-    metrics["pipeline_fps"] = len(frames) / clock.seconds if clock.seconds > 0 else float("nan")
+    seconds = loop.clock.seconds
+    metrics["pipeline_fps"] = len(frames) / seconds if seconds > 0 else float("nan")
     if cfg.speed.enabled:
-        metrics.update(measure_detector_speed(stages.detector, predict, cfg))
-    timings = {"pipeline_s": clock.seconds, "frames": float(len(frames))}
+        metrics.update(measure_detector_speed(stages.detector, loop.predict, cfg))
+    timings = {"pipeline_s": seconds, "frames": float(len(frames))}
     return metrics, timings, frames
 
 
@@ -152,32 +157,80 @@ def group_by_sequence(samples: Iterable[Sample]) -> Iterator[list[Sample] | Iter
         yield group
 
 
-def run_group(
-    group: Iterable[Sample],
-    stages: Stages,
-    predict: Callable[[np.ndarray], np.ndarray],
-    detector_size: tuple[int, int] | None,
-    batch_size: int,
-    clock: "_Clock",
-) -> list[dict[str, Any]]:
-    """Calibrate the RoI and reset the tracker on a group's first frames, then detect and track it."""
-    frames = iter(group)
-    head = list(itertools.islice(frames, max(1, int(getattr(stages.roi.config, "calibration_frames", 1)))))
-    first = head[0]
-    stages.tracker.reset(Calibration(mm_per_px=first.meta.mm_per_px, fps=first.meta.fps or 30.0))
-    needs_crop = detector_size is not None and first.image.shape[:2] != tuple(detector_size)[::-1]
-    if needs_crop:
-        with clock:
-            stages.roi.calibrate(head)
-    rows: list[dict[str, Any]] = []
-    stream = itertools.chain(head, frames)
-    while batch := list(itertools.islice(stream, batch_size)):
-        with clock:
-            crops, boxes = zip(*(crop_sample(s, stages.roi) if needs_crop else (s, None) for s in batch))
-            raw = predict(np.stack([c.image for c in crops]))
-            steps = [stages.tracker.update(points, c.meta.time_s) for points, c in zip(raw, crops)]
-        rows.extend(frame_row(c, box, r, st) for c, box, r, st in zip(crops, boxes, raw, steps))
-    return rows
+_END = object()
+
+
+class PipelineClock:
+    """Adds up the time spent in the pipeline proper (reading, cropping, detecting, tracking)."""
+
+    def __init__(self) -> None:
+        self.seconds = 0.0
+        self._start = 0.0
+
+    def __enter__(self) -> "PipelineClock":
+        self._start = time.perf_counter()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.seconds += time.perf_counter() - self._start
+
+    def timed(self, items: Iterable[Any]) -> Iterator[Any]:
+        """Iterate, counting the time spent producing each item."""
+        iterator = iter(items)
+        while True:
+            with self:
+                item = next(iterator, _END)
+            if item is _END:
+                return
+            yield item
+
+
+@dataclass
+class Loop:
+    """The per-frame loop of a run: RoI crop, detection in batches, tracking, timing, optional video."""
+
+    stages: Stages
+    predict: Callable[[np.ndarray], np.ndarray]
+    detector_size: tuple[int, int] | None
+    batch_size: int
+    video_dir: Path | None = None
+    clock: PipelineClock = field(default_factory=PipelineClock)
+
+    def run_group(self, group: Iterable[Sample]) -> list[dict[str, Any]]:
+        """Calibrate the RoI and reset the tracker on a group's first frames, then detect and track it."""
+        stages = self.stages
+        frames = iter(group)
+        head = list(itertools.islice(frames, max(1, int(getattr(stages.roi.config, "calibration_frames", 1)))))
+        first = head[0]
+        stages.tracker.reset(Calibration(mm_per_px=first.meta.mm_per_px, fps=first.meta.fps or 30.0))
+        needs_crop = self.detector_size is not None and first.image.shape[:2] != tuple(self.detector_size)[::-1]
+        if needs_crop:
+            with self.clock:
+                stages.roi.calibrate(head)
+        rows: list[dict[str, Any]] = []
+        kept: list[np.ndarray] = []
+        keep = self.video_dir is not None and first.meta.sequence is not None
+        stream = itertools.chain(head, frames)
+        while batch := list(itertools.islice(stream, self.batch_size)):
+            with self.clock:
+                crops, boxes = zip(*(crop_sample(s, stages.roi) if needs_crop else (s, None) for s in batch))
+                raw = self.predict(np.stack([c.image for c in crops]))
+                steps = [stages.tracker.update(points, c.meta.time_s) for points, c in zip(raw, crops)]
+            rows.extend(frame_row(c, box, r, st) for c, box, r, st in zip(crops, boxes, raw, steps))
+            if keep:
+                kept.extend(c.image for c in crops)
+        if keep:
+            self.write_video(first, kept, pd.DataFrame(rows))
+        return rows
+
+    def write_video(self, first: Sample, images: list[np.ndarray], rows: pd.DataFrame) -> Path:
+        """The RoI video of one sequence with its tracked points drawn (like Fig. 12 of the paper)."""
+        from benchbench.plots.video import write_tracked_video
+
+        assert self.video_dir is not None
+        path = self.video_dir / f"{first.meta.sequence}.mp4"
+        return write_tracked_video(images, frame_points(rows, "pred"), rows["verdict"].tolist(), path,
+                                   fps=first.meta.fps or 30.0, mm_per_px=first.meta.mm_per_px)
 
 
 def crop_sample(sample: Sample, roi: RoiLocator) -> tuple[Sample, tuple[int, int, int, int]]:
@@ -236,31 +289,3 @@ def measure_detector_speed(detector: Detector, predict: Callable[[np.ndarray], n
     size = getattr(detector, "input_size", (256, 256))
     example = np.random.default_rng(cfg.seed).integers(0, 256, (1, size[1], size[0], 3), dtype=np.uint8)
     return measure_speed(predict, example, warmup=cfg.speed.warmup, repeats=cfg.speed.repeats, batch=cfg.speed.batch)
-
-
-class _Clock:
-    """Adds up the time spent in the pipeline proper (reading, cropping, detecting, tracking)."""
-
-    def __init__(self) -> None:
-        self.seconds = 0.0
-        self._start = 0.0
-
-    def __enter__(self) -> "_Clock":
-        self._start = time.perf_counter()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.seconds += time.perf_counter() - self._start
-
-    def timed(self, items: Iterable[Any]) -> Iterator[Any]:
-        """Iterate, counting the time spent producing each item."""
-        iterator = iter(items)
-        while True:
-            with self:
-                item = next(iterator, _END)
-            if item is _END:
-                return
-            yield item
-
-
-_END = object()
