@@ -85,7 +85,8 @@ def precision_changes(frame: pd.DataFrame, metrics: tuple[str, ...] = ACCURACY_M
         raise ValueError(f"records have none of the accuracy metrics {', '.join(metrics)}")
     values = data[same + ["variant"] + present].copy()
     values[present] = values[present].apply(pd.to_numeric, errors="coerce")
-    keyed = values.astype({c: str for c in same})
+    # missing options (None) must match each other, so they become a string too
+    keyed = values.assign(**{c: values[c].astype(object).fillna("-").astype(str) for c in same})
     base = keyed[keyed["variant"] == reference].groupby(same)[present].mean()
     table = keyed.groupby(same + ["variant"])[present].mean()
     joined = table.join(base.add_prefix("ref."), on=same)

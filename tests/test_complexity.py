@@ -138,7 +138,8 @@ def write_run(out: Path, key: str, detector: str, backend: str, precision: str, 
         "axes": {"detector": detector, "backend": backend, "dataset": "labelme", "corruption": "none",
                  "roi": "ground_truth", "tracker": "none"},
         "config": {"backend": {"name": backend, "precision": precision},
-                   "dataset": {"name": "labelme", "split": "test"}, "corruption": {"name": "none", "severity": 3}},
+                   "dataset": {"name": "labelme", "split": "test"}, "corruption": {"name": "none", "severity": 3},
+                   "limit": None},
         "metrics": metrics if status == "ok" else {},
     }
     if status != "ok":
