@@ -104,7 +104,7 @@ def sample_camera(
     rng: np.random.Generator, mm_per_px_range: tuple[float, float], size: tuple[int, int] = (1920, 1080)
 ) -> CameraParams:
     """A camera on the bogie frame behind the wheel, on the gauge side, looking down at the contact."""
-    position = (rng.uniform(-140.0, -40.0), rng.uniform(110.0, 260.0), rng.uniform(-650.0, -420.0))
+    position = (rng.uniform(-160.0, 40.0), rng.uniform(90.0, 240.0), rng.uniform(-950.0, -600.0))
     target = (rng.uniform(-10.0, 60.0), rng.uniform(-60.0, 0.0), rng.uniform(-60.0, 40.0))
     width, height = size
     target_px = (rng.uniform(0.3, 0.7) * width, rng.uniform(0.35, 0.72) * height)
@@ -173,22 +173,4 @@ def sample_light(rng: np.random.Generator, size: tuple[int, int] = (1920, 1080))
         tint=_colour(rng, (1.0, 0.97, 0.92), 0.06),
         noise=float(rng.uniform(1.0, 5.0)),
         blur=float(rng.uniform(0.0, 1.3)),
-    )
-
-
-def sample_scene(
-    rng: np.random.Generator,
-    mm_per_px_range: tuple[float, float] = (0.6, 1.0),
-    backgrounds: tuple[str, ...] = BACKGROUNDS,
-    size: tuple[int, int] = (1920, 1080),
-) -> SceneParams:
-    """One random scene: camera jitter, wheel and rail wear, background kind, light."""
-    seed = int(rng.integers(0, 2**31 - 1))
-    return SceneParams(
-        seed=seed,
-        background=str(backgrounds[int(rng.integers(len(backgrounds)))]),
-        camera=sample_camera(rng, mm_per_px_range, size),
-        rail=sample_rail(rng),
-        wheel=sample_wheel(rng),
-        light=sample_light(rng, size),
     )

@@ -43,6 +43,19 @@ def frame_keypoints(scene: Scene, pose: Pose | None = None) -> np.ndarray:
     return pose_camera(scene, pose).project(points).astype(np.float32)
 
 
+def lateral_mm_per_px(scene: Scene, pose: Pose | None = None) -> float:
+    """Millimetres per pixel along the track's lateral axis at P_r1: the scale for D in the full frame.
+
+    It differs a little from depth / focal where the camera looks at the points obliquely.
+    """
+    pose = pose or Pose()
+    p = scene.params
+    points = keypoints_3d(p.rail, p.wheel, pose.wheel_dx, pose.wheel_dy)[1]
+    step = np.array([[0.5, 0.0, 0.0]])
+    x = pose_camera(scene, pose).project(np.concatenate([points - step, points + step]))[:, 0]
+    return float(1.0 / abs(x[1] - x[0]))
+
+
 class Painter:
     """Draws shaded world polygons into one window of the frame."""
 

@@ -15,12 +15,13 @@ from tqdm import tqdm
 from benchbench.data.cache import cache_root, is_complete, params_hash, publish
 from benchbench.data.labelme import write_sample
 from benchbench.data.synthetic.crops import centred_box, crop_boxes
-from benchbench.data.synthetic.params import BACKGROUNDS, sample_scene
-from benchbench.data.synthetic.render import frame_keypoints, render
+from benchbench.data.synthetic.params import BACKGROUNDS
+from benchbench.data.synthetic.sampling import sample_scene
+from benchbench.data.synthetic.render import frame_keypoints, lateral_mm_per_px, render
 from benchbench.data.synthetic.scene import build_scene
 from benchbench.keypoints import crop_offset
 
-GENERATOR_VERSION = "stills-1"
+GENERATOR_VERSION = "stills-3"
 """Bump when the look of the rendered stills changes: it is part of the cache key."""
 SPLITS: tuple[str, ...] = ("train", "val", "test")
 
@@ -70,8 +71,7 @@ def render_scene(spec: StillsSpec, index: int, root: Path, splits: list[str]) ->
     scene = build_scene(params)
     keypoints = frame_keypoints(scene)
     frame = (params.camera.width, params.camera.height)
-    # the camera is built so that this is exact at the points' depth
-    mm_per_px = float(params.camera.mm_per_px)
+    mm_per_px = lateral_mm_per_px(scene)
     roi = centred_box(keypoints, frame)
     info = {"mm_per_px": mm_per_px, "scene": index, "background": params.background, "seed": spec.seed}
     mine = splits[index * spec.crops_per_scene:(index + 1) * spec.crops_per_scene]

@@ -1,0 +1,179 @@
+"""Synthetic stills: exact geometry, crops, caching and determinism, and that the task must be learnt."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from benchbench.config import build_plugin
+from benchbench.data.synthetic.geometry import FLANGE_TIP_OFFSET_MM, keypoints_3d, wheel_inner_face_x
+from benchbench.data.synthetic.params import BACKGROUNDS
+from benchbench.data.synthetic.sampling import sample_scene
+from benchbench.data.synthetic.render import frame_keypoints, lateral_mm_per_px, render
+from benchbench.data.synthetic.scene import build_scene
+from benchbench.data.synthetic.stills import StillsSpec, crop_splits, generate_stills
+from benchbench.keypoints import displacement_mm
+
+N_SCENES = 12
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return tmp_path_factory.mktemp("cache")
+
+
+@pytest.fixture(scope="module")
+def stills(cache: Path) -> dict[str, list]:
+    """All crops of a small generated set, by split."""
+    out = {}
+    for split in ("train", "val", "test"):
+        config = {"name": "synthetic_stills", "n_scenes": N_SCENES, "split": split, "cache_dir": str(cache), "workers": 2}
+        out[split] = list(build_plugin("dataset", config))
+    return out
+
+
+@pytest.fixture(scope="module")
+def scenes() -> list:
+    rng = np.random.default_rng(123)
+    return [build_scene(sample_scene(rng, backgrounds=(kind,))) for kind in BACKGROUNDS]
+
+
+def test_paper_split_counts() -> None:
+    splits = crop_splits(StillsSpec())
+    assert len(splits) == 3835
+    assert [splits.count(s) for s in ("train", "val", "test")] == [2301, 767, 767]
+    # no scene has crops in both train and test
+    per_scene = [set(splits[i * 5:(i + 1) * 5]) for i in range(767)]
+    assert not any({"train", "test"} <= s for s in per_scene)
+
+
+def test_points_follow_the_scene_geometry(scenes: list) -> None:
+    for scene in scenes:
+        p = scene.params
+        points = frame_keypoints(scene)
+        np.testing.assert_allclose(points, scene.camera.project(keypoints_3d(p.rail, p.wheel)), atol=1e-3)
+        # the rail head width and the flange position come back in mm through mm_per_px
+        scale = lateral_mm_per_px(scene)
+        assert scale == pytest.approx(p.camera.mm_per_px, rel=0.1)
+        # perspective: the camera sees the rail head obliquely, so its far edge is foreshortened
+        width_mm = (points[2, 0] - points[1, 0]) * scale
+        assert width_mm == pytest.approx(p.rail.head_width, rel=0.1)
+        expected_d = wheel_inner_face_x(p.wheel) + FLANGE_TIP_OFFSET_MM
+        assert displacement_mm(points, scale) == pytest.approx(expected_d, abs=2.5)
+
+
+def test_points_sit_on_wheel_and_rail_edges(scenes: list) -> None:
+    """Across P_w the image changes from flange to what lies beside it: it sits on an edge."""
+    for scene in scenes:
+        image = cv2.cvtColor(render(scene), cv2.COLOR_RGB2GRAY).astype(np.float32)
+        gradient = cv2.magnitude(cv2.Sobel(image, cv2.CV_32F, 1, 0, ksize=3), cv2.Sobel(image, cv2.CV_32F, 0, 1, ksize=3))
+        typical = float(np.median(gradient))
+        x, y = np.round(frame_keypoints(scene)[0]).astype(int)
+        assert gradient[y - 3:y + 4, x - 3:x + 4].max() > 2 * typical
+
+
+def test_a_window_renders_like_that_part_of_the_full_frame(scenes: list) -> None:
+    scene = scenes[0]
+    full = render(scene).astype(np.int16)
+    x, y = np.round(frame_keypoints(scene).mean(axis=0)).astype(int) - 128
+    crop = render(scene, window=(x, y, 256, 256)).astype(np.int16)
+    inner = np.abs(crop - full[y:y + 256, x:x + 256])[8:-8, 8:-8]
+    assert inner.mean() < 1.5 and np.percentile(inner, 99) < 12
+
+
+def test_crops_hold_their_points_at_different_places(stills: dict) -> None:
+    samples = [s for split in stills.values() for s in split]
+    assert len(samples) == N_SCENES * 5
+    points = np.stack([s.keypoints for s in samples])
+    assert points.min() >= 8 and points.max() <= 247
+    # not at a fixed place: each point spreads over much of the crop
+    assert (points.std(axis=0) > 20).all()
+    by_scene: dict[int, list] = {}
+    for s in samples:
+        by_scene.setdefault(s.meta.extra["scene"], []).append(s.keypoints[1])
+    for positions in by_scene.values():
+        p = np.asarray(positions)
+        gaps = np.linalg.norm(p[:, None] - p[None], axis=-1)[np.triu_indices(len(p), 1)]
+        assert gaps.min() > 4.0
+
+
+def test_crop_meta_carries_scale_and_box(stills: dict) -> None:
+    sample = stills["train"][0]
+    assert 0.5 <= sample.meta.mm_per_px <= 1.1
+    assert sample.meta.roi_box[2:] == (256, 256) and sample.meta.sequence is None
+    assert sample.image.shape == (256, 256, 3) and sample.image.dtype == np.uint8
+
+
+def test_full_frames_carry_roi_box_around_points(cache: Path) -> None:
+    config = {"name": "synthetic_stills", "n_scenes": N_SCENES, "split": "train", "kind": "full", "cache_dir": str(cache)}
+    for sample in build_plugin("dataset", config):
+        assert sample.image.shape == (1080, 1920, 3)
+        x, y, w, h = sample.meta.roi_box
+        assert ((sample.keypoints >= [x, y]) & (sample.keypoints < [x + w, y + h])).all()
+
+
+def _colour_near(image: np.ndarray, point: np.ndarray) -> np.ndarray:
+    x, y = np.round(point).astype(int)
+    return image[y - 1:y + 2, x - 1:x + 2].reshape(-1, 3).mean(axis=0)
+
+
+def test_points_are_not_marked_by_a_colour(stills: dict) -> None:
+    """The colour at each point is found elsewhere in the crop, and a colour detector fails."""
+    for sample in stills["test"]:
+        image = cv2.blur(sample.image.astype(np.float32), (3, 3))
+        yy, xx = np.mgrid[0:256, 0:256]
+        far = np.min([np.hypot(xx - x, yy - y) for x, y in sample.keypoints], axis=0) > 20
+        for point in sample.keypoints:
+            distance = np.linalg.norm(image - _colour_near(image, point), axis=-1)
+            assert (distance[far] < 12).mean() > 0.003
+    # the colour of P_w learnt on train crops, looked up in test crops, lands far from P_w
+    target = np.mean([_colour_near(s.image.astype(np.float32), s.keypoints[0]) for s in stills["train"]], axis=0)
+    hits = 0
+    for sample in stills["test"]:
+        blurred = cv2.blur(sample.image.astype(np.float32), (3, 3))
+        y, x = np.unravel_index(np.argmin(np.linalg.norm(blurred - target, axis=-1)), (256, 256))
+        hits += np.hypot(x - sample.keypoints[0, 0], y - sample.keypoints[0, 1]) < 5
+    assert hits / len(stills["test"]) < 0.2
+
+
+def test_points_are_not_marked_by_a_texture(stills: dict) -> None:
+    """A mean 9×9 patch around P_w learnt on train crops does not find P_w in test crops."""
+    def patch(sample) -> np.ndarray:
+        x, y = np.round(sample.keypoints[0]).astype(int)
+        return sample.image[y - 4:y + 5, x - 4:x + 5].astype(np.float32)
+
+    template = np.mean([patch(s) for s in stills["train"]], axis=0)
+    hits = 0
+    for sample in stills["test"]:
+        score = cv2.matchTemplate(sample.image.astype(np.float32), template, cv2.TM_SQDIFF)
+        y, x = np.unravel_index(np.argmin(score), score.shape)
+        hits += np.hypot(x + 4 - sample.keypoints[0, 0], y + 4 - sample.keypoints[0, 1]) < 5
+    assert hits / len(stills["test"]) < 0.3
+
+
+def test_generation_is_deterministic_and_cached(tmp_path: Path) -> None:
+    spec = StillsSpec(n_scenes=2, seed=5)
+    first = generate_stills(spec, tmp_path / "a", workers=1, progress=False)
+    second = generate_stills(spec, tmp_path / "b", workers=1, progress=False)
+    files = sorted(p.relative_to(first) for p in first.rglob("*.png"))
+    assert len(files) == 2 + 10
+    for rel in files:
+        assert (first / rel).read_bytes() == (second / rel).read_bytes()
+    stamp = (first / files[0]).stat().st_mtime_ns
+    assert generate_stills(spec, tmp_path / "a", workers=1, progress=False) == first
+    assert (first / files[0]).stat().st_mtime_ns == stamp
+    other = generate_stills(StillsSpec(n_scenes=2, seed=6), tmp_path / "a", workers=1, progress=False)
+    assert other != first
+
+
+def test_fingerprint_changes_with_generation_parameters(cache: Path) -> None:
+    base = {"name": "synthetic_stills", "n_scenes": 2, "cache_dir": str(cache), "workers": 1}
+    assert build_plugin("dataset", base).fingerprint() != build_plugin("dataset", {**base, "seed": 1}).fingerprint()
+
+
+def test_unknown_kind_is_refused(cache: Path) -> None:
+    with pytest.raises(ValueError, match="crop"):
+        build_plugin("dataset", {"name": "synthetic_stills", "n_scenes": 2, "kind": "thumbnail", "cache_dir": str(cache)})
