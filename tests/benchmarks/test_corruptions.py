@@ -37,7 +37,8 @@ def test_corruption_speed(benchmark, name, severity, crop):
     corruption(image, severity, rng, keypoints)  # builds cached tables and textures
     out, _ = benchmark.pedantic(corruption, args=(image, severity, rng, keypoints), rounds=150, warmup_rounds=10)
     assert out.dtype == np.uint8 and out.shape[:2] == (256, 256)
-    median_ms = benchmark.stats.stats.median * 1e3
+    median_ms, min_ms = benchmark.stats.stats.median * 1e3, benchmark.stats.stats.min * 1e3
     bar = BAR_MS.get(name, 2.0)
     benchmark.extra_info.update(median_ms=round(median_ms, 3), bar_ms=bar, ratio_to_bar=round(median_ms / bar, 2))
-    print(f"\n{name} severity {severity}: median {median_ms:.3f} ms (bar {bar} ms, {median_ms / bar:.2f} of it)")
+    print(f"\n{name} severity {severity}: median {median_ms:.3f} ms, min {min_ms:.3f} ms "
+          f"(bar {bar} ms, median {median_ms / bar:.2f} of it)")
