@@ -128,7 +128,7 @@ def test_points_are_not_marked_by_a_colour(stills: dict) -> None:
         far = np.min([np.hypot(xx - x, yy - y) for x, y in sample.keypoints], axis=0) > 20
         for point in sample.keypoints:
             distance = np.linalg.norm(image - _colour_near(image, point), axis=-1)
-            assert (distance[far] < 12).mean() > 0.003
+            assert (distance[far] < 12).sum() >= 50
     # the colour of P_w learnt on train crops, looked up in test crops, lands far from P_w
     target = np.mean([_colour_near(s.image.astype(np.float32), s.keypoints[0]) for s in stills["train"]], axis=0)
     hits = 0
