@@ -83,8 +83,14 @@ class Scene:
         """The ground texture (two periods long) smeared along the track by blur_mm."""
         taps = max(1, int(round(blur_mm / self.texture.texel_mm)))
         if taps not in self._blurred:
-            doubled = np.concatenate([self.texture.image, self.texture.image], axis=0)
-            self._blurred[taps] = doubled if taps == 1 else cv2.blur(doubled, (1, taps), borderType=cv2.BORDER_WRAP)
+            tex = self.texture.image
+            if taps == 1:
+                self._blurred[taps] = np.concatenate([tex, tex], axis=0)
+            else:
+                # the texture is periodic along the track: pad by wrapping so the smear has no seam
+                pad = taps // 2 + 1
+                wrapped = np.concatenate([tex[-pad:], tex, tex, tex[:pad]], axis=0)
+                self._blurred[taps] = cv2.blur(wrapped, (1, taps))[pad:-pad]
             if len(self._blurred) > 8:
                 self._blurred.pop(next(iter(self._blurred)))
         return self._blurred[taps]

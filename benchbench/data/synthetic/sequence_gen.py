@@ -1,0 +1,85 @@
+"""Rendering the named synthetic sequences into the labelled-sequence layout, cached, on all cores."""
+
+from __future__ import annotations
+
+import dataclasses
+import multiprocessing as mp
+import os
+import shutil
+from pathlib import Path
+
+import cv2
+import numpy as np
+from tqdm import tqdm
+
+from benchbench.data.cache import cache_root, params_hash
+from benchbench.data.sequence_layout import META, SequenceWriter, gt_row
+from benchbench.data.synthetic.sequences import SequencePlan, SequencesSpec, plan_sequence
+
+GENERATOR_VERSION = "sequences-1"
+"""Bump when rendered sequences change: it is part of the cache key."""
+
+_plans: dict[tuple, SequencePlan] = {}
+
+
+def sequences_root(spec: SequencesSpec, cache_dir: str | Path | None = None) -> Path:
+    """The cache folder holding one subfolder per named sequence of this spec."""
+    key = {**dataclasses.asdict(spec), "version": GENERATOR_VERSION}
+    key.pop("names")
+    return cache_root(cache_dir) / "synthetic" / f"sequences-{params_hash(key)}"
+
+
+def _plan(spec: SequencesSpec, name: str) -> SequencePlan:
+    """The plan of a sequence, kept per process so its scenes are built once."""
+    key = (tuple(sorted(dataclasses.asdict(spec).items(), key=str)).__repr__(), name)
+    if key not in _plans:
+        _plans.clear()
+        _plans[key] = plan_sequence(spec, name)
+    return _plans[key]
+
+
+def _render(job: tuple[SequencesSpec, str, int]) -> np.ndarray:
+    """Pool entry point: one full frame."""
+    spec, name, frame = job
+    return _plan(spec, name).render(frame)
+
+
+def _init_worker() -> None:
+    """Workers render single-threaded: the processes share the cores."""
+    cv2.setNumThreads(1)
+
+
+def generate_sequence(spec: SequencesSpec, name: str, cache_dir: str | Path | None = None, workers: int = 0,
+                      progress: bool = True) -> Path:
+    """The folder of one named sequence (video or PNGs + gt.csv + meta.json), rendered unless cached."""
+    final = sequences_root(spec, cache_dir) / name
+    if (final / META).is_file():
+        return final
+    final.parent.mkdir(parents=True, exist_ok=True)
+    tmp = final.parent / f"{name}.tmp-{os.getpid()}"
+    plan = plan_sequence(spec, name)
+    cam = plan.params.camera
+    writer = SequenceWriter(tmp, spec.format, spec.fps, (cam.width, cam.height))
+    jobs = [(spec, name, i) for i in range(plan.frames)]
+    workers = workers or os.cpu_count() or 1
+    bar = tqdm(total=plan.frames, desc=f"sequence {name}", unit="frame", disable=not progress)
+    if workers == 1:
+        frames = map(_render, jobs)
+        for frame in frames:
+            writer.add(frame)
+            bar.update()
+    else:
+        with mp.get_context("spawn").Pool(workers, initializer=_init_worker) as pool:
+            for frame in pool.imap(_render, jobs, chunksize=4):
+                writer.add(frame)
+                bar.update()
+    bar.close()
+    m = plan.motion
+    rows = [gt_row(i, float(m.time_s[i]), plan.keypoints(i), plan.displacement_mm(i), float(m.speed_kmh[i]),
+                   plan.corner_case(i)) for i in range(plan.frames)]
+    writer.finish(rows, {**plan.meta(), "generator": GENERATOR_VERSION, "format": spec.format})
+    try:
+        tmp.rename(final)
+    except OSError:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return final

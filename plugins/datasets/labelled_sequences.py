@@ -1,0 +1,57 @@
+"""`dataset=labelled_sequences`: sequences with per-frame ground truth (video or PNG frames + gt.csv + meta.json)."""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from typing import Iterator
+
+from benchbench.contracts import Dataset, PluginConfig, Sample
+from benchbench.data.sequence_layout import SequenceRecord, scan_sequences, sequence_samples
+
+KINDS = ("full", "crop")
+
+
+def check_kind(kind: str, plugin: str) -> None:
+    """Refuse an unknown kind with the ones that exist."""
+    if kind not in KINDS:
+        raise ValueError(f"{plugin} kind must be one of {', '.join(KINDS)}, got {kind!r}")
+
+
+class LabelledSequences(Dataset):
+    """Every sequence folder under root (or one), frames in order; see benchbench.data.sequence_layout."""
+
+    @dataclass
+    class Config(PluginConfig):
+        root: str = ""
+        """A folder of sequence folders, or one sequence folder."""
+        sequence: str = "all"
+        """One sequence (folder name) or all."""
+        kind: str = "full"
+        """full: whole frames with meta.roi_box; crop: the 256×256 RoI, keypoints in crop pixels."""
+        frames_limit: int = 0
+        """Only the first N frames of each sequence (0: all)."""
+
+    def __init__(self, config: "LabelledSequences.Config") -> None:
+        super().__init__(config)
+        check_kind(config.kind, "labelled_sequences")
+        self.records: list[SequenceRecord] = scan_sequences(config.root, config.sequence)
+
+    def __len__(self) -> int:
+        limit = self.config.frames_limit
+        return sum(min(len(r), limit) if limit else len(r) for r in self.records)
+
+    def __iter__(self) -> Iterator[Sample]:
+        for record in self.records:
+            yield from sequence_samples(record, self.config.kind, self.config.frames_limit)
+
+    def fingerprint(self) -> str:
+        """Hash of each sequence's meta, ground truth and frame files (names and sizes)."""
+        digest = hashlib.blake2b(digest_size=16)
+        for record in self.records:
+            for path in sorted(p for p in record.folder.rglob("*") if p.is_file()):
+                digest.update(str(path.relative_to(record.folder)).encode())
+                digest.update(str(path.stat().st_size).encode())
+                if path.suffix in (".json", ".csv"):
+                    digest.update(path.read_bytes())
+        return digest.hexdigest()

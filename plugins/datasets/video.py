@@ -1,0 +1,93 @@
+"""`dataset=video`: a user's unlabelled video file with its scale (and optional RoI box, fps)."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterator
+
+from benchbench.contracts import Dataset, PluginConfig, Sample, SampleMeta
+from benchbench.data.problems import BadInputError, Problem, raise_if_any
+from benchbench.data.video import VideoError, VideoInfo, iter_video, probe_video
+
+
+class VideoFile(Dataset):
+    """Frames of one video (keypoints None); mm_per_px, roi_box and fps from the config or a meta JSON."""
+
+    @dataclass
+    class Config(PluginConfig):
+        path: str = ""
+        """The video file (anything OpenCV's FFmpeg reads: mp4, avi, mkv, ...)."""
+        meta: str = ""
+        """Optional JSON beside it with mm_per_px, roi_box [x, y, w, h], fps (override the fields below)."""
+        mm_per_px: float = 0.78
+        roi_box: list[int] = field(default_factory=list)
+        """[x, y, w, h] of the RoI in the frame; empty: unknown (a RoI locator must find it)."""
+        fps: float = 0.0
+        """0: the file's own frame rate."""
+        sequence: str = ""
+        """Name of the sequence; empty: the file's stem."""
+        frames_limit: int = 0
+
+    def __init__(self, config: "VideoFile.Config") -> None:
+        super().__init__(config)
+        problems: list[Problem] = []
+        path = Path(config.path).expanduser()
+        info: VideoInfo | None = None
+        if not config.path:
+            problems.append(Problem(Path("(dataset.path is empty)"), "set dataset.path to a video file"))
+        else:
+            try:
+                info = probe_video(path)
+            except VideoError as exc:
+                problems.append(Problem(path, str(exc)))
+        settings = {"mm_per_px": config.mm_per_px, "roi_box": list(config.roi_box), "fps": config.fps}
+        if config.meta:
+            settings.update(self._read_meta(Path(config.meta).expanduser(), problems))
+        roi = settings["roi_box"]
+        if roi and not (len(roi) == 4 and all(isinstance(v, (int, float)) for v in roi)):
+            problems.append(Problem(Path(config.meta or "dataset.roi_box"), f"roi_box must be [x, y, w, h], got {roi}"))
+        if not isinstance(settings["mm_per_px"], (int, float)) or settings["mm_per_px"] <= 0:
+            problems.append(Problem(Path(config.meta or "dataset.mm_per_px"), "mm_per_px must be a positive number"))
+        raise_if_any("video dataset", problems)
+        assert info is not None
+        self.info = info
+        self.path = path
+        self.mm_per_px = float(settings["mm_per_px"])
+        self.roi_box = tuple(int(v) for v in roi) if roi else None
+        self.fps = float(settings["fps"]) or info.fps or 30.0
+        self.name = config.sequence or path.stem
+
+    @staticmethod
+    def _read_meta(path: Path, problems: list[Problem]) -> dict:
+        """The overriding fields of a meta JSON; problems noted instead of raised."""
+        try:
+            data = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError, UnicodeDecodeError) as exc:
+            problems.append(Problem(path, f"meta not readable JSON ({exc})"))
+            return {}
+        if not isinstance(data, dict):
+            problems.append(Problem(path, "meta must be a JSON object"))
+            return {}
+        return {k: data[k] for k in ("mm_per_px", "roi_box", "fps") if k in data and data[k] is not None}
+
+    def __len__(self) -> int:
+        limit = self.config.frames_limit
+        return min(self.info.frames, limit) if limit else self.info.frames
+
+    def __iter__(self) -> Iterator[Sample]:
+        try:
+            for index, frame in enumerate(iter_video(self.path, self.config.frames_limit)):
+                yield Sample(frame, None, SampleMeta(
+                    source=str(self.path), mm_per_px=self.mm_per_px, sequence=self.name, frame=index,
+                    time_s=index / self.fps, fps=self.fps, roi_box=self.roi_box,
+                ))
+        except VideoError as exc:
+            raise BadInputError("video dataset", [Problem(self.path, str(exc))]) from None
+
+    def fingerprint(self) -> str:
+        """Hash of the file's name, size and modification time."""
+        stat = self.path.stat()
+        return hashlib.blake2b(f"{self.path.name}:{stat.st_size}:{stat.st_mtime_ns}".encode(), digest_size=16).hexdigest()
