@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import json
 import os
 import shutil
+import sys
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 REPO = Path(__file__).resolve().parents[2]
 COMPLETE = "meta.json"
@@ -41,3 +44,22 @@ def publish(tmp: Path, final: Path, meta: dict[str, Any]) -> Path:
         # another process finished the same parameters first: keep its folder
         shutil.rmtree(tmp, ignore_errors=True)
     return final
+
+
+@contextmanager
+def generation_lock(final: Path) -> Iterator[None]:
+    """Hold <final>.lock while generating, so a second process waits for the first instead of repeating it.
+
+    The OS drops the lock of a process that dies, so a crashed generation never blocks the next.
+    """
+    final.parent.mkdir(parents=True, exist_ok=True)
+    with open(final.parent / f"{final.name}.lock", "w") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            print(f"benchbench: waiting for another process generating {final}", file=sys.stderr)
+            fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)

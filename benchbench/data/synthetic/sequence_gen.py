@@ -12,7 +12,7 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
-from benchbench.data.cache import cache_root, params_hash
+from benchbench.data.cache import cache_root, generation_lock, params_hash
 from benchbench.data.sequence_layout import META, SequenceWriter, gt_row
 from benchbench.data.synthetic.sequences import SequencePlan, SequencesSpec, plan_sequence
 
@@ -55,7 +55,14 @@ def generate_sequence(spec: SequencesSpec, name: str, cache_dir: str | Path | No
     final = sequences_root(spec, cache_dir) / name
     if (final / META).is_file():
         return final
-    final.parent.mkdir(parents=True, exist_ok=True)
+    with generation_lock(final):
+        if (final / META).is_file():
+            return final
+        return _generate(spec, name, final, workers, progress)
+
+
+def _generate(spec: SequencesSpec, name: str, final: Path, workers: int, progress: bool) -> Path:
+    """Render one sequence into a temp folder and move it into place as `final`."""
     tmp = final.parent / f"{name}.tmp-{os.getpid()}"
     plan = plan_sequence(spec, name)
     cam = plan.params.camera

@@ -12,7 +12,7 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
-from benchbench.data.cache import cache_root, is_complete, params_hash, publish
+from benchbench.data.cache import cache_root, generation_lock, is_complete, params_hash, publish
 from benchbench.data.labelme import write_sample
 from benchbench.data.synthetic.crops import centred_box, crop_boxes
 from benchbench.data.synthetic.params import BACKGROUNDS
@@ -101,7 +101,14 @@ def generate_stills(spec: StillsSpec, cache_dir: str | Path | None = None, worke
     final = spec.folder(cache_dir)
     if is_complete(final):
         return final
-    final.parent.mkdir(parents=True, exist_ok=True)
+    with generation_lock(final):
+        if is_complete(final):
+            return final
+        return _generate(spec, final, workers, progress)
+
+
+def _generate(spec: StillsSpec, final: Path, workers: int, progress: bool) -> Path:
+    """Render every scene of `spec` into a temp folder and publish it as `final`."""
     tmp = final.parent / f"{final.name}.tmp-{os.getpid()}"
     splits = crop_splits(spec)
     jobs = [(spec, i, tmp, splits) for i in range(spec.n_scenes)]
