@@ -101,7 +101,7 @@ def gt_row(frame: int, time_s: float, keypoints: np.ndarray, d_mm: float, speed_
            corner_case: str | None) -> dict[str, Any]:
     """One gt.csv row."""
     flat = np.asarray(keypoints, dtype=np.float64).reshape(-1)
-    row: dict[str, Any] = {"frame": frame, "time_s": f"{time_s:.6f}"}
+    row: dict[str, Any] = {"frame": frame, "time_s": repr(float(time_s))}
     row.update({name: f"{value:.4f}" for name, value in zip(POINT_COLUMNS, flat)})
     row.update({"d_mm": f"{d_mm:.4f}", "speed_kmh": f"{speed_kmh:.3f}", "corner_case": corner_case or ""})
     return row

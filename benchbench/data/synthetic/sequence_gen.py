@@ -16,7 +16,7 @@ from benchbench.data.cache import cache_root, generation_lock, params_hash
 from benchbench.data.sequence_layout import META, SequenceWriter, gt_row
 from benchbench.data.synthetic.sequences import SequencePlan, SequencesSpec, plan_sequence
 
-GENERATOR_VERSION = "sequences-1"
+GENERATOR_VERSION = "sequences-2"
 """Bump when rendered sequences change: it is part of the cache key."""
 
 _plans: dict[tuple, SequencePlan] = {}
