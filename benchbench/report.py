@@ -10,6 +10,7 @@ from typing import Any, Iterable
 import pandas as pd
 
 from benchbench.metrics.bins import BIN_NAMES
+from benchbench.metrics.sequence import implausibility_table
 from benchbench.results import iter_record_files, read_record
 
 DEFAULT_BY: tuple[str, ...] = ("detector", "tracker", "corruption")
@@ -100,6 +101,20 @@ def make_table(frame: pd.DataFrame, by: list[str], metrics: list[str], include_a
     return table
 
 
+def tab4(frame: pd.DataFrame) -> pd.DataFrame:
+    """Tab. 4 of the paper: per sequence, detector and tracker, frames and implausible detections."""
+    tables = []
+    for _, row in frame[frame["status"] == "ok"].iterrows():
+        per_sequence = {key: value for key, value in row.items() if "@" in str(key) and pd.notna(value)}
+        if per_sequence:
+            table = implausibility_table(per_sequence).reset_index()
+            table["detector"], table["tracker"] = row["detector"], row["tracker"]
+            tables.append(table)
+    if not tables:
+        raise ValueError("no ok records of sequences (run e.g. python -m benchbench dataset=synthetic_sequences)")
+    return pd.concat(tables).groupby(["sequence", "detector", "tracker"], sort=True).mean()
+
+
 def write_tables(table: pd.DataFrame, out_dir: Path, stem: str = "table") -> list[Path]:
     """The table as Markdown, LaTeX and CSV; missing values written as such, not as zero."""
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -173,8 +188,10 @@ def main(argv: list[str] | None = None) -> int:
                         "(default: <first path>/report)")
     parser.add_argument("--all", action="store_true", help="include failed and unavailable runs, with a status column")
     parser.add_argument("--no-figures", action="store_true", help="write tables only")
-    parser.add_argument("--table", choices=("metrics", "tab5", "precision"), default="metrics",
-                        help="metrics: the --by/--metrics table; tab5: the paper's Tab. 5 (rows detectors; params, "
+    parser.add_argument("--table", choices=("metrics", "tab4", "tab5", "precision"), default="metrics",
+                        help="metrics: the --by/--metrics table; tab4: the paper's Tab. 4 (rows sequence × detector "
+                        "× tracker; frames, implausible detections and rates per rule, tracker verdicts, "
+                        "displacement RMSE); tab5: the paper's Tab. 5 (rows detectors; params, "
                         "MACs, FLOPs, FPS per backend and precision); precision: accuracy of each backend/precision "
                         "and its change against pytorch fp32 on the same data (default: %(default)s)")
     parser.add_argument("--fps", choices=("throughput", "latency", "pipeline"), default="throughput",
@@ -185,6 +202,8 @@ def main(argv: list[str] | None = None) -> int:
         frame = load_records(args.paths)
         if args.table == "metrics":
             table = make_table(frame, _split(args.by), _split(args.metrics), include_all=args.all)
+        elif args.table == "tab4":
+            table = tab4(frame)
         else:
             from benchbench.tab5 import precision_changes, tab5
 

@@ -75,3 +75,25 @@ def test_bins_figure_is_written_when_bins_exist(tmp_path):
 def test_no_records_is_a_clear_error(tmp_path, capsys):
     assert main([str(tmp_path)]) == 2
     assert "no records found" in capsys.readouterr().err
+
+
+def test_tab4_rows_per_sequence_detector_and_tracker(tmp_path):
+    per_sequence = {"n_frames@Italy_curve": 200.0, "implausible_rate@Italy_curve": 0.1,
+                    "implausible_rate.rule1@Italy_curve": 0.05, "n_frames@Italy_switch": 50.0,
+                    "implausible_rate@Italy_switch": 0.2}
+    write(tmp_path, "k1", detector="lightpointnet", **per_sequence)
+    write(tmp_path, "k2", detector="template_line", **{k: v * 2 if "rate" in k else v for k, v in per_sequence.items()})
+    assert main([str(tmp_path), "--table", "tab4"]) == 0
+    table = pd.read_csv(tmp_path / "report" / "tab4.csv")
+    assert table[["sequence", "detector"]].values.tolist() == [
+        ["Italy_curve", "lightpointnet"], ["Italy_curve", "template_line"],
+        ["Italy_switch", "lightpointnet"], ["Italy_switch", "template_line"],
+    ]
+    assert table["implausible_rate"].tolist() == [0.1, 0.2, 0.2, 0.4]
+    assert table["n_frames"].tolist() == [200, 200, 50, 50]
+    assert pd.isna(table.loc[2, "implausible_rate.rule1"])  # not in the record: missing, not zero
+
+
+def test_tab4_without_sequences_is_a_clear_error(results, capsys):
+    assert main([str(results), "--table", "tab4"]) == 2
+    assert "no ok records of sequences" in capsys.readouterr().err
