@@ -12,21 +12,10 @@ import pandas as pd
 from benchbench.metrics.bins import BIN_NAMES
 from benchbench.metrics.sequence import implausibility_table
 from benchbench.results import iter_record_files, read_record
+from benchbench.summary import HEADLINE_METRICS
 
 DEFAULT_BY: tuple[str, ...] = ("detector", "tracker", "corruption")
-DEFAULT_METRICS: tuple[str, ...] = (
-    "bin_0_1.P_w",
-    "bin_0_1.P_r1",
-    "bin_0_1.mean3",
-    "bin_gt_20.mean3",
-    "err_px_mean.mean3",
-    "implausible_rate",
-    "disp_rmse_mm",
-    "params",
-    "macs",
-    "latency_ms.p50",
-    "pipeline_fps",
-)
+DEFAULT_METRICS: tuple[str, ...] = HEADLINE_METRICS
 MISSING = "–"
 """How a value that a record does not have is shown: never as zero."""
 

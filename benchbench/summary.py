@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
-SUMMARY_METRICS: tuple[str, ...] = (
+HEADLINE_METRICS: tuple[str, ...] = (
+    # the metrics a run prints at its end and the report shows by default
     "bin_0_1.P_w",
     "bin_0_1.P_r1",
     "bin_0_1.mean3",
@@ -29,7 +30,7 @@ def format_summary(record: dict[str, Any]) -> str:
     if record.get("error"):
         lines.append(f"  error: {record['error']}")
     metrics = record.get("metrics", {})
-    shown = [(name, metrics[name]) for name in SUMMARY_METRICS if name in metrics]
+    shown = [(name, metrics[name]) for name in HEADLINE_METRICS if name in metrics]
     width = max((len(name) for name, _ in shown), default=0)
     lines.extend(f"  {name:<{width}}  {_fmt(value)}" for name, value in shown)
     if record.get("artifacts", {}).get("record"):
