@@ -42,6 +42,9 @@ class QuantSettings:
     """uint8 (asymmetric, ORT CPU's u8s8 kernels) or int8 (TensorRT wants int8)."""
     symmetric: bool = False
     """Symmetric activation ranges (zero point 0), as TensorRT's explicit quantisation needs."""
+    float_output_layer: bool = True
+    """Keep the last quantisable layer (the heatmap logits before the soft-argmax, or the regression
+    output) in float: 8-bit logits move the soft-argmax by pixels, and the layer costs little."""
 
     def check(self) -> None:
         """Raise ValueError naming the bad field and the allowed values."""
@@ -112,6 +115,14 @@ class _Reader:
         self.index = 0
 
 
+def output_layers(model: Path, ops: tuple[str, ...]) -> list[str]:
+    """Names of the last node of one of `ops` in the graph's (topological) order, as a list (empty if none)."""
+    import onnx
+
+    nodes = [node for node in onnx.load(str(model), load_external_data=False).graph.node if node.op_type in ops]
+    return [nodes[-1].name] if nodes else []
+
+
 def quantized_path(model: Path, settings: QuantSettings, calibration: CalibrationData) -> Path:
     """Where the int8 model of one fp32 model, settings and calibration data is cached."""
     blob = json.dumps({"model": file_sha256(model), "settings": asdict(settings), "calibration": calibration.key},
@@ -151,6 +162,7 @@ def quantize_int8(model: Path, settings: QuantSettings, calibration: Calibration
                 activation_type=activation,
                 weight_type=QuantType.QInt8,
                 calibrate_method=method,
+                nodes_to_exclude=output_layers(prepared, settings.ops) if settings.float_output_layer else None,
                 extra_options=extra,
             )
         os.replace(tmp, target)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import importlib.util
 from pathlib import Path
 
@@ -11,12 +12,17 @@ import pytest
 import torch
 
 from benchbench.config import build_plugin
+from benchbench.complexity import count_complexity
 from benchbench.contracts import Backend, BackendUnavailable
+from benchbench.deconv import SubPixelConvTranspose, convertible, rewrite_transposed_convs
 from benchbench.export import INPUT_NAME, OUTPUT_NAME, export_onnx, network_hash
+from benchbench.nn.detector import SHIPPED_WEIGHTS
 from benchbench.registry import get_plugin_class
 from benchbench_plugins.backends.pytorch import bf16_supported
 from benchbench_plugins.backends.tensorrt import missing_requirements
 from tiny_detectors import lightpointnet_detector, sketches, tiny_detector
+
+SHIPPED_LIGHTPOINTNET = SHIPPED_WEIGHTS / "lightpointnet.pt"
 
 
 @pytest.fixture(autouse=True)
@@ -42,25 +48,58 @@ def test_backends_are_registered_plugins() -> None:
     assert int8.config.int8.calibration.images == 64
 
 
+ORT_VARIANTS: tuple[dict[str, object], ...] = (
+    {"graph_optimization": "disable"},
+    {"graph_optimization": "basic"},
+    {"graph_optimization": "all"},
+    {"deconv_as_conv": True},
+)
+
+
 def test_onnxruntime_fp32_agrees_with_pytorch_on_the_tiny_net() -> None:
     detector = tiny_detector(seed=1)
     inputs = detector.preprocess(sketches(5, seed=3))
     reference = backend("pytorch").prepare(detector)(inputs)
-    points = backend("onnxruntime").prepare(detector)(inputs)
-    assert points.shape == (5, 3, 2) and points.dtype == np.float32
-    assert np.abs(points - reference).max() < 1e-3
+    for options in ORT_VARIANTS:
+        points = backend("onnxruntime", **options).prepare(detector)(inputs)
+        assert points.shape == (5, 3, 2) and points.dtype == np.float32
+        assert np.abs(points - reference).max() < 1e-3, options
     # the points depend on the image: a test of agreement on constant outputs would prove nothing
     assert np.ptp(reference[:, :, 0], axis=0).max() > 1.0
 
 
-def test_onnxruntime_fp32_agrees_with_pytorch_on_lightpointnet(tmp_path: Path) -> None:
+def exact_points(detector, inputs: np.ndarray) -> np.ndarray:
+    """The network's points computed in float64 (a contiguous double copy)."""
+    network = copy.deepcopy(detector.network()).double().to(memory_format=torch.contiguous_format)
+    with torch.no_grad():
+        return network(torch.from_numpy(inputs).double()).numpy()
+
+
+def test_onnxruntime_fp32_on_lightpointnet_is_as_exact_as_pytorch(tmp_path: Path) -> None:
+    # Random weights give diffuse heatmaps with several far-apart peaks, where the soft-argmax is
+    # most sensitive to rounding: PyTorch fp32 itself lands ~1e-3 px from the float64 result.
+    # So here ONNX Runtime must be as close to float64 as 1e-3 px, and to PyTorch as 2e-3 px;
+    # the 1e-3 px agreement itself is checked on the tiny net and on trained weights.
     detector = lightpointnet_detector(tmp_path)
     inputs = detector.preprocess(sketches(3, seed=7))
+    exact = exact_points(detector, inputs)
     reference = backend("pytorch").prepare(detector)(inputs)
-    for level in ("basic", "all"):
-        points = backend("onnxruntime", graph_optimization=level).prepare(detector)(inputs)
-        assert np.abs(points - reference).max() < 1e-3, level
+    for options in ORT_VARIANTS:
+        points = backend("onnxruntime", **options).prepare(detector)(inputs)
+        assert np.abs(points - exact).max() < 1e-3, options
+        assert np.abs(points - reference).max() < 2e-3, options
     assert np.ptp(reference[:, :, 0], axis=0).max() > 1.0
+
+
+@pytest.mark.skipif(not SHIPPED_LIGHTPOINTNET.is_file(), reason="no trained LightPointNet weights shipped yet")
+def test_onnxruntime_fp32_agrees_with_pytorch_on_trained_lightpointnet(labelme_root: Path) -> None:
+    detector = build_plugin("detector", {"name": "lightpointnet"})
+    split = build_plugin("dataset", {"name": "labelme", "root": str(labelme_root), "split": "test"})
+    inputs = detector.preprocess(np.stack([sample.image for sample in split]))
+    reference = backend("pytorch").prepare(detector)(inputs)
+    for options in ORT_VARIANTS:
+        points = backend("onnxruntime", **options).prepare(detector)(inputs)
+        assert np.abs(points - reference).max() < 1e-3, options
 
 
 def test_export_is_cached_by_weights_hash(cache: Path) -> None:
@@ -117,6 +156,17 @@ def test_onnxruntime_int8_is_quantised_calibrated_and_cached(quant_format: str, 
     assert int8.prepare(detector).model.stat().st_mtime_ns == stamp  # calibrated once
 
 
+def test_onnxruntime_int8_of_the_rewritten_decoder_is_integer_throughout(labelme_root: Path) -> None:
+    detector = tiny_detector(seed=14)
+    calibration = {"dataset": {"name": "labelme", "root": str(labelme_root), "split": "train"}, "images": 2}
+    predict = backend("onnxruntime", precision="int8", deconv_as_conv=True,
+                      int8={"format": "qoperator", "calibration": calibration}).prepare(detector)
+    ops = [node.op_type for node in onnx.load(str(predict.model)).graph.node]
+    assert "ConvTranspose" not in ops
+    # every conv but the heatmap layer (kept float by default) is an integer conv
+    assert ops.count("Conv") == 1 and ops.count("QLinearConv") >= 6
+
+
 def test_onnxruntime_int8_can_leave_transposed_convs_in_float(labelme_root: Path) -> None:
     detector = tiny_detector(seed=6)
     calibration = {"dataset": {"name": "labelme", "root": str(labelme_root), "split": "train"}, "images": 2}
@@ -131,14 +181,54 @@ def test_onnxruntime_int8_can_leave_transposed_convs_in_float(labelme_root: Path
         assert weight not in producers or producers[weight].op_type != "DequantizeLinear"
 
 
+@pytest.mark.parametrize("kernel, stride, padding", [(4, 2, 1), (2, 2, 0), (4, 4, 0), (6, 2, 2), (3, 1, 1)])
+def test_transposed_conv_as_phase_convs_is_the_same_function(kernel: int, stride: int, padding: int) -> None:
+    torch.manual_seed(kernel * 10 + stride)
+    layer = torch.nn.ConvTranspose2d(5, 7, kernel, stride, padding)
+    norm = torch.nn.BatchNorm2d(7).eval()
+    with torch.no_grad():
+        norm.running_mean.normal_()
+        norm.running_var.uniform_(0.5, 2.0)
+        norm.weight.uniform_(0.5, 1.5)
+    x = torch.randn(2, 5, 6, 9)
+    with torch.no_grad():
+        expected = torch.relu(norm(layer(x)))
+        rewritten = SubPixelConvTranspose(layer, norm, relu=True)(x)
+    assert rewritten.shape == expected.shape
+    assert torch.allclose(rewritten, expected, atol=1e-5)
+
+
+def test_only_transposed_convs_that_double_exactly_are_rewritten() -> None:
+    assert convertible(torch.nn.ConvTranspose2d(4, 4, 4, 2, 1))
+    assert not convertible(torch.nn.ConvTranspose2d(4, 4, 3, 2, 1))  # kernel not a multiple of the stride
+    assert not convertible(torch.nn.ConvTranspose2d(4, 4, 4, 2, 1, groups=2))
+    assert not convertible(torch.nn.ConvTranspose2d(4, 4, 4, 2, 0))  # output 2H + 2
+
+
+def test_rewrite_keeps_the_true_macs_and_folds_norm_and_relu() -> None:
+    network = tiny_detector(seed=12).network()
+    rewritten = rewrite_transposed_convs(network)
+    assert not any(isinstance(m, torch.nn.ConvTranspose2d) for m in rewritten.modules())
+    assert any(isinstance(m, torch.nn.ConvTranspose2d) for m in network.modules())  # the original is untouched
+    before, after = count_complexity(network)["macs"], count_complexity(rewritten)["macs"]
+    head_norm = 2 * 16 * 64 * 64  # the folded batch norm after the transposed conv (16 channels at 64×64)
+    assert after == before - head_norm
+
+
 def test_pytorch_channels_last_agrees_and_leaves_the_detector_alone() -> None:
     detector = tiny_detector(seed=8)
     inputs = detector.preprocess(sketches(3, seed=17))
     reference = backend("pytorch").prepare(detector)(inputs)
-    points = backend("pytorch", channels_last=True).prepare(detector)(inputs)
-    assert np.abs(points - reference).max() < 1e-3
-    weight = next(p for p in detector.network().parameters() if p.dim() == 4)
-    assert weight.is_contiguous()
+    predict = backend("pytorch", channels_last=True).prepare(detector)
+    assert np.abs(predict(inputs) - reference).max() < 1e-3
+    first_weight = lambda network: next(p for p in network.parameters() if p.dim() == 4)  # noqa: E731
+    assert first_weight(predict.network).is_contiguous(memory_format=torch.channels_last)
+    assert first_weight(detector.network()).is_contiguous()
+    # a detector keeping its module channels_last still runs plain (contiguous) eager on pytorch fp32
+    detector.network().to(memory_format=torch.channels_last)
+    plain = backend("pytorch").prepare(detector)
+    assert first_weight(plain.network).is_contiguous()
+    assert np.abs(plain(inputs) - reference).max() < 1e-3
 
 
 @pytest.mark.skipif(not bf16_supported(), reason="this CPU has no bf16 kernels")

@@ -10,6 +10,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from benchbench.contracts import Backend, BackendUnavailable, LearnedDetector, PluginConfig, Predictor
+from benchbench.deconv import rewrite_transposed_convs
 from benchbench.export import DEFAULT_OPSET, INPUT_NAME, export_onnx
 from benchbench.quantize import CalibrationData, QuantSettings, calibration_data, quantize_int8
 
@@ -39,6 +40,8 @@ class Int8Config:
     """Op types to quantise (drop ConvTranspose to keep the decoder in fp32)."""
     method: str = "minmax"
     """Calibration method: minmax, entropy or percentile."""
+    float_output_layer: bool = True
+    """Keep the layer that produces the heatmaps (or coordinates) in float."""
     calibration: CalibrationConfig = field(default_factory=CalibrationConfig)
 
 
@@ -96,7 +99,8 @@ def create_session(model: Path, options: Any, providers: Sequence[Any]) -> Any:
 def int8_model(detector: LearnedDetector, model: Path, int8: Int8Config, activation: str, symmetric: bool) -> Path:
     """The int8 version of an exported model, calibrated on the configured training images."""
     settings = QuantSettings(format=int8.format, per_channel=int8.per_channel, ops=tuple(int8.ops),
-                             method=int8.method, activation=activation, symmetric=symmetric)
+                             method=int8.method, activation=activation, symmetric=symmetric,
+                             float_output_layer=int8.float_output_layer)
     return quantize_int8(model, settings, calibration_for(detector, int8.calibration))
 
 
@@ -125,6 +129,10 @@ class OnnxRuntimeBackend(Backend):
         """disable, basic, extended or all (all adds the NCHWc layout transforms of the CPU provider)."""
         spinning: bool = True
         """Let idle worker threads spin for the next call (lower latency, busier cores)."""
+        deconv_as_conv: bool = False
+        """Export transposed convs as phase convs + depth-to-space (benchbench.deconv), batch norm and ReLU
+        folded in: the same arithmetic, and int8 then covers the decoder (the CPU provider has no int8
+        transposed conv)."""
         opset: int = DEFAULT_OPSET
         int8: Int8Config = field(default_factory=Int8Config)
 
@@ -133,7 +141,10 @@ class OnnxRuntimeBackend(Backend):
         config = self.config
         if config.precision not in PRECISIONS:
             raise ValueError(f"onnxruntime precision {config.precision!r} is not one of {', '.join(PRECISIONS)}")
-        model = export_onnx(detector.network(), tuple(detector.input_size), config.opset)
+        network = detector.network()
+        if config.deconv_as_conv:
+            network = rewrite_transposed_convs(network)
+        model = export_onnx(network, tuple(detector.input_size), config.opset)
         if config.precision == "int8":
             model = int8_model(detector, model, config.int8, activation="uint8", symmetric=False)
         threads = resolved_threads(config.threads)

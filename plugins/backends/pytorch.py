@@ -56,7 +56,7 @@ class PyTorchBackend(Backend):
             raise BackendUnavailable("pytorch bf16: this CPU has no bf16 support in oneDNN (needs avx512_bf16 or AMX)")
         if config.threads > 0:
             torch.set_num_threads(config.threads)
-        network = copy.deepcopy(detector.network()).eval()
-        if config.channels_last:
-            network = network.to(memory_format=torch.channels_last)
+        # the memory format is this backend's choice, whatever the detector's own module uses
+        layout = torch.channels_last if config.channels_last else torch.contiguous_format
+        network = copy.deepcopy(detector.network()).eval().to(memory_format=layout)
         return TorchPredictor(network, config.precision == "bf16", config.channels_last)

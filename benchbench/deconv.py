@@ -1,0 +1,122 @@
+"""Transposed convolutions rewritten as ordinary convolutions plus depth-to-space, for export.
+
+A stride-s transposed convolution whose kernel is a multiple of s computes each of the s²
+output phases (output pixels (s·m + a, s·n + b)) as an ordinary convolution of the input with a
+(k/s)×(k/s) slice of its kernel. `SubPixelConvTranspose` does exactly that: one convolution per
+phase on a shifted window of the padded input, the phases interleaved by a depth-to-space
+rearrangement. The multiply-adds are the transposed convolution's true count, and every
+backend's int8 convolution kernels apply (ONNX Runtime's CPU provider has no int8 transposed
+convolution). A batch norm and ReLU that follow it are folded in (eval statistics).
+"""
+
+from __future__ import annotations
+
+import copy
+
+import torch
+from torch import nn
+
+
+def phase_geometry(kernel: int, stride: int, padding: int) -> list[tuple[list[int], int]]:
+    """Per output phase a: (kernel taps in window order, window start relative to the output index m)."""
+    taps = kernel // stride
+    phases = []
+    for a in range(stride):
+        residue, quotient = (a + padding) % stride, (a + padding) // stride
+        # output s·m + a takes input m + quotient − t through kernel tap residue + s·t, t = 0..taps−1;
+        # a window over inputs m + start .. m + start + taps − 1 visits t from taps − 1 down to 0
+        window = [residue + stride * (taps - 1 - u) for u in range(taps)]
+        phases.append((window, quotient - taps + 1))
+    return phases
+
+
+def convertible(layer: nn.Module) -> bool:
+    """True for a 2-D transposed conv this rewrite handles: groups 1, dilation 1, kernel a multiple of stride,
+    output exactly stride × input."""
+    if not isinstance(layer, nn.ConvTranspose2d) or layer.groups != 1 or layer.dilation != (1, 1):
+        return False
+    for k, s, p, op in zip(layer.kernel_size, layer.stride, layer.padding, layer.output_padding):
+        if k % s or k - 2 * p + op != s:
+            return False
+    return True
+
+
+class SubPixelConvTranspose(nn.Module):
+    """A ConvTranspose2d (with an optional following BatchNorm2d and ReLU) as s² phase convs + depth-to-space."""
+
+    def __init__(self, layer: nn.ConvTranspose2d, norm: nn.BatchNorm2d | None = None, relu: bool = False) -> None:
+        super().__init__()
+        if not convertible(layer):
+            raise ValueError(f"{layer} cannot be rewritten (needs groups 1, dilation 1, kernel a multiple of "
+                             "stride and output = stride × input)")
+        weight = layer.weight.detach()  # C_in × C_out × kH × kW
+        bias = layer.bias.detach() if layer.bias is not None else torch.zeros(weight.shape[1])
+        if norm is not None:
+            scale = norm.weight.detach() / torch.sqrt(norm.running_var + norm.eps)
+            weight = weight * scale[None, :, None, None]
+            bias = (bias - norm.running_mean) * scale + norm.bias.detach()
+        (kh, kw), (sh, sw), (ph, pw) = layer.kernel_size, layer.stride, layer.padding
+        rows, cols = phase_geometry(kh, sh, ph), phase_geometry(kw, sw, pw)
+        self.stride = (sh, sw)
+        self.relu = relu
+        self.pad = (max(0, -min(start for _, start in cols)), max(0, max(start for _, start in cols) + kw // sw - 1),
+                    max(0, -min(start for _, start in rows)), max(0, max(start for _, start in rows) + kh // sh - 1))
+        self.windows: list[tuple[int, int]] = []
+        self.phases = nn.ModuleList()
+        for taps_r, start_r in rows:
+            for taps_c, start_c in cols:
+                conv = nn.Conv2d(weight.shape[0], weight.shape[1], (kh // sh, kw // sw))
+                kernel = weight[:, :, taps_r][:, :, :, taps_c]
+                conv.weight.data = kernel.permute(1, 0, 2, 3).contiguous()
+                conv.bias.data = bias.clone()
+                self.phases.append(conv)
+                self.windows.append((start_r + self.pad[2], start_c + self.pad[0]))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        n, _, h, w = x.shape
+        padded = nn.functional.pad(x, self.pad)
+        outputs = []
+        for conv, (row, col) in zip(self.phases, self.windows):
+            window = padded[:, :, row : row + h + conv.kernel_size[0] - 1, col : col + w + conv.kernel_size[1] - 1]
+            out = conv(window)
+            outputs.append(torch.relu(out) if self.relu else out)
+        sh, sw = self.stride
+        stacked = torch.stack(outputs, dim=1)  # N × (sh·sw) × C × H × W, phases row-major
+        c = stacked.shape[2]
+        return stacked.reshape(n, sh, sw, c, h, w).permute(0, 3, 4, 1, 5, 2).reshape(n, c, h * sh, w * sw)
+
+
+def rewrite_transposed_convs(network: nn.Module) -> nn.Module:
+    """A copy of `network` (eval) with every convertible ConvTranspose2d as a SubPixelConvTranspose.
+
+    Inside nn.Sequential containers a directly following BatchNorm2d and ReLU are folded in.
+    """
+    copied = copy.deepcopy(network).eval()
+    _rewrite(copied)
+    return copied
+
+
+def _rewrite(module: nn.Module) -> None:
+    """Replace convertible transposed convs among `module`'s children, recursively."""
+    if isinstance(module, nn.Sequential):
+        children = list(module)
+        index = 0
+        while index < len(children):
+            layer = children[index]
+            if convertible(layer):
+                norm = children[index + 1] if index + 1 < len(children) and isinstance(children[index + 1], nn.BatchNorm2d) else None
+                after = index + (2 if norm is not None else 1)
+                relu = after < len(children) and type(children[after]) is nn.ReLU
+                module[index] = SubPixelConvTranspose(layer, norm, relu)
+                for folded in range(index + 1, after + (1 if relu else 0)):
+                    module[folded] = nn.Identity()
+                index = after + (1 if relu else 0)
+                continue
+            _rewrite(layer)
+            index += 1
+        return
+    for name, child in module.named_children():
+        if convertible(child):
+            setattr(module, name, SubPixelConvTranspose(child))
+        else:
+            _rewrite(child)
