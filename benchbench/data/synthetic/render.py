@@ -134,35 +134,53 @@ def _rail_colours(scene: Scene, rail: RailInstance, a: np.ndarray, b: np.ndarray
     return rust * (0.85 if mid[1] > -params.head_depth else 0.7), 0.05
 
 
+def shade_many(p: Painter, albedo: np.ndarray, normals: np.ndarray, points: np.ndarray, gloss: np.ndarray) -> np.ndarray:
+    """Painter.shade for many surfaces at once: (N, 3) colours 0..255."""
+    n = normals / (np.linalg.norm(normals, axis=1, keepdims=True) + 1e-12)
+    view = p.camera.C - points
+    view /= np.linalg.norm(view, axis=1, keepdims=True) + 1e-12
+    diffuse = 0.45 + 0.45 * np.maximum(0.0, n @ p.sun) + 0.35 * np.maximum(0.0, np.sum(n * view, axis=1))
+    half = p.sun + view
+    half /= np.linalg.norm(half, axis=1, keepdims=True) + 1e-12
+    glint = gloss * np.maximum(0.0, np.sum(n * half, axis=1)) ** 12
+    return np.clip((albedo * diffuse[:, None] + glint[:, None]) * 255.0, 0, 255)
+
+
 def draw_rail(p: Painter, rail: RailInstance, ground_y: float) -> None:
     """A rail as its extruded cross-section: visible faces, far to near; faces below ground cut off."""
     across, along = _rail_frame(rail)
     origin = np.array([rail.x, 0.0, 0.0])
     up = np.array([0.0, 1.0, 0.0])
-    profile = rail.profile
-    faces = []
-    for i in range(len(profile)):
-        a, b = profile[i].copy(), profile[(i + 1) % len(profile)].copy()
-        if a[1] < ground_y and b[1] < ground_y:
-            continue
-        for q, r in ((a, b), (b, a)):
-            if q[1] < ground_y:
-                q[:] = r + (q - r) * (r[1] - ground_y) / (r[1] - q[1])
-        t = b - a
-        normal = -t[1] * across + t[0] * up
-        mid = origin + (a[0] + b[0]) / 2 * across + (a[1] + b[1]) / 2 * up
-        # a face is seen where it turns towards the camera at the wheel's cross-section
-        if normal @ (p.camera.C - (mid + along * 0.0)) <= 0:
-            continue
-        dist = np.linalg.norm((p.camera.C - mid)[:2])
-        faces.append((dist, a, b, normal, mid))
-    faces.sort(key=lambda f: -f[0])
-    for _, a, b, normal, mid in faces:
-        pa = origin + a[0] * across + a[1] * up
-        pb = origin + b[0] * across + b[1] * up
-        quad = np.stack([pa + rail.z_from * along, pb + rail.z_from * along, pb + rail.z_to * along, pa + rail.z_to * along])
-        albedo, gloss = _rail_colours(p.scene, rail, a, b)
-        p.polygon(quad, p.shade(albedo, normal, mid + along * 300.0, gloss))
+    a = rail.profile.copy()
+    b = np.roll(rail.profile, -1, axis=0)
+    keep = ~((a[:, 1] < ground_y) & (b[:, 1] < ground_y))
+    a, b = a[keep], b[keep]
+    for q, r in ((a, b), (b, a)):
+        below = q[:, 1] < ground_y
+        ratio = (r[below, 1] - ground_y) / (r[below, 1] - q[below, 1])
+        q[below] = r[below] + (q[below] - r[below]) * ratio[:, None]
+    t = b - a
+    normals = -t[:, 1:2] * across + t[:, 0:1] * up
+    mids = origin + (a[:, 0:1] + b[:, 0:1]) / 2 * across + (a[:, 1:2] + b[:, 1:2]) / 2 * up
+    # a face is seen where it turns towards the camera at the wheel's cross-section
+    seen = np.sum(normals * (p.camera.C - mids), axis=1) > 0
+    dist = np.linalg.norm((p.camera.C - mids)[:, :2], axis=1)
+    order = [i for i in np.argsort(-dist, kind="stable") if seen[i]]
+    if not order:
+        return
+    albedo, gloss = zip(*(_rail_colours(p.scene, rail, a[i], b[i]) for i in order))
+    colours = shade_many(p, np.asarray(albedo), normals[order], mids[order] + along * 300.0, np.asarray(gloss))
+    pa = origin + a[order, 0:1] * across + a[order, 1:2] * up
+    pb = origin + b[order, 0:1] * across + b[order, 1:2] * up
+    quads = np.stack([pa + rail.z_from * along, pb + rail.z_from * along, pb + rail.z_to * along, pa + rail.z_to * along], 1)
+    flat = quads.reshape(-1, 3)
+    in_front = (p.camera.depth(flat).reshape(-1, 4) >= 30.0).all(axis=1)
+    pixels = p._pixels(flat).reshape(-1, 4, 2)
+    for k, colour in enumerate(colours):
+        if in_front[k]:
+            cv2.fillPoly(p.canvas, [pixels[k]], tuple(float(c) for c in colour), cv2.LINE_AA, SHIFT)
+        else:
+            p.polygon(quads[k], tuple(float(c) for c in colour))
 
 
 def draw_fastenings(p: Painter, rail: RailInstance, pose: Pose, gauge_side: bool, z_max: float = 4500.0) -> None:
@@ -212,35 +230,48 @@ def draw_wheel(p: Painter, pose: Pose) -> None:
     xb = wheel_inner_face_x(wheel) + pose.wheel_dx
     cy = wheel.radius + pose.wheel_dy
     profile = wheel_profile(wheel)
-    cos, sin = np.cos(CIRCLE), np.sin(CIRCLE)
     toward = np.array([0.0, -0.6, -0.8])  # the rim faces the camera low and behind the axle
+    # circles of the profile, then of the inner face's rim, web and hub, projected in one go
+    circles = np.concatenate([profile, [(0.0, profile[0][1]), (-3.0, -wheel.rim_ring), (-12.0, -wheel.radius * 0.62)]])
+    radius = wheel.radius + circles[:, 1:2]
+    rings = np.stack([
+        np.broadcast_to(xb + circles[:, 0:1], radius.shape * np.array([1, len(CIRCLE)])),
+        cy - radius * np.cos(CIRCLE), radius * np.sin(CIRCLE),
+    ], axis=-1)
+    flat = rings.reshape(-1, 3)
+    front = (p.camera.depth(flat) > 30.0).reshape(rings.shape[:2])
+    pixels = p._pixels(flat).reshape(rings.shape[0], rings.shape[1], 2)
 
-    def ring(dx: float, dr: float) -> np.ndarray:
-        r = wheel.radius + dr
-        return np.stack([np.full_like(cos, xb + dx), cy - r * cos, r * sin], axis=1)
+    def fill(indices: list[int], colour: np.ndarray) -> None:
+        points = np.concatenate([pixels[i][front[i]] for i in indices])
+        if len(points) >= 3:
+            cv2.fillPoly(p.canvas, [cv2.convexHull(points)], tuple(float(c) for c in colour), cv2.LINE_AA, SHIFT)
 
     tread_start = wheel.flange_thickness + 14.0
-    for i in range(len(profile) - 2, -1, -1):
+    segments = list(range(len(profile) - 2, -1, -1))
+    albedo, gloss, normals = [], [], []
+    for i in segments:
         (x0, r0), (x1, r1) = profile[i], profile[i + 1]
-        t = np.array([x1 - x0, r1 - r0])
-        normal = np.array([-t[1], 0.0, 0.0]) + t[0] * toward
+        normals.append(np.array([-(r1 - r0), 0.0, 0.0]) + (x1 - x0) * toward)
         mid_x = (x0 + x1) / 2
         if tread_start <= mid_x <= tread_start + 70.0:
-            albedo, gloss = np.asarray(wheel.tread), 0.8
+            albedo.append(np.asarray(wheel.tread)), gloss.append(0.8)
         elif mid_x < tread_start:
-            albedo, gloss = np.asarray(wheel.steel) * 1.15, 0.3
+            albedo.append(np.asarray(wheel.steel) * 1.15), gloss.append(0.3)
         else:
-            albedo, gloss = np.asarray(wheel.steel) * 0.9, 0.1
-        point = np.array([xb + mid_x, cy - wheel.radius, -wheel.radius * 0.3])
-        p.hull(np.concatenate([ring(x0, r0), ring(x1, r1)]), p.shade(albedo, normal, point, gloss))
-    face_normal = np.array([-1.0, 0.0, 0.0])
-    point = np.array([xb, cy - wheel.radius, -wheel.radius * 0.3])
+            albedo.append(np.asarray(wheel.steel) * 0.9), gloss.append(0.1)
     rust = np.array([0.33, 0.2, 0.12])
-    steel = np.asarray(wheel.steel)
-    face = steel * (1 - 0.6 * wheel.face_rust) + rust * 0.6 * wheel.face_rust
-    p.hull(ring(0.0, profile[0][1]), p.shade(face, face_normal, point, 0.1))
-    p.hull(ring(-3.0, -wheel.rim_ring), p.shade(face * 0.8, face_normal, point, 0.05))
-    p.hull(ring(-12.0, -wheel.radius * 0.62), p.shade(face * 0.65, face_normal, point))
+    face = np.asarray(wheel.steel) * (1 - 0.6 * wheel.face_rust) + rust * 0.6 * wheel.face_rust
+    albedo += [face, face * 0.8, face * 0.65]
+    gloss += [0.1, 0.05, 0.0]
+    normals += [np.array([-1.0, 0.0, 0.0])] * 3
+    mids = [xb + (profile[i][0] + profile[i + 1][0]) / 2 for i in segments] + [xb] * 3
+    points = np.stack([np.array([x, cy - wheel.radius, -wheel.radius * 0.3]) for x in mids])
+    colours = shade_many(p, np.asarray(albedo), np.asarray(normals), points, np.asarray(gloss))
+    for k, i in enumerate(segments):
+        fill([i, i + 1], colours[k])
+    for k in range(3):
+        fill([len(profile) + k], colours[len(segments) + k])
 
 
 def draw_platform(p: Painter, x: float, ground_y: float) -> None:
@@ -285,9 +316,8 @@ def _blend_band(canvas: np.ndarray, weight: np.ndarray, colour: tuple[int, int, 
     band = _upsample(weight, (window[0], window[1], window[2], last))
     w64 = np.round(band * 64.0).astype(np.uint8)
     w64 = cv2.merge([w64, w64, w64])
-    part = canvas[:last]
-    kept = cv2.multiply(part, cv2.subtract(np.full_like(w64, 64), w64), scale=1 / 64.0)
-    far = cv2.multiply(np.full_like(part, colour, dtype=np.uint8), w64, scale=1 / 64.0)
+    kept = cv2.multiply(canvas[:last], cv2.subtract((64.0, 64.0, 64.0, 0.0), w64), scale=1 / 64.0)
+    far = cv2.multiply(w64, (float(colour[0]), float(colour[1]), float(colour[2]), 0.0), scale=1 / 64.0)
     canvas[:last] = cv2.add(kept, far)
 
 
@@ -311,6 +341,25 @@ def draw_ground(p: Painter, pose: Pose, window: Window) -> None:
     _blend_band(p.canvas, np.clip((dist - 3500.0) / 3500.0, 0.0, 1.0), scene.far_colour, window)
 
 
+def add_noise(image: np.ndarray, scene: Scene, window: Window, gain: float) -> None:
+    """Add the scene's sensor-noise tile × gain to a window image in place, tile by tile (saturating)."""
+    x0, y0, w, h = window
+    tile = scene.noise
+    size = tile.shape[0]
+    y = 0
+    while y < h:
+        ty = (y0 + y) % size
+        rows = min(h - y, size - ty)
+        x = 0
+        while x < w:
+            tx = (x0 + x) % size
+            cols = min(w - x, size - tx)
+            block = image[y:y + rows, x:x + cols]
+            block[:] = cv2.addWeighted(block, 1.0, tile[ty:ty + rows, tx:tx + cols], gain, 0.0, dtype=cv2.CV_8U)
+            x += cols
+        y += rows
+
+
 def apply_light(scene: Scene, pose: Pose, window: Window, canvas: np.ndarray) -> np.ndarray:
     """Exposure, LED fall-off, shadow edge, grime and colour cast; then sensor noise and blur; uint8 RGB."""
     light = scene.params.light
@@ -330,7 +379,7 @@ def apply_light(scene: Scene, pose: Pose, window: Window, canvas: np.ndarray) ->
     field = _upsample(gains, window)
     out = cv2.multiply(canvas, field, scale=1 / 64.0)
     sigma = light.noise * (0.7 + 0.35 / max(light.exposure * pose.light, 0.05))
-    out = cv2.addWeighted(out, 1.0, scene.noise_window(window), sigma / NOISE_SCALE, 0.0, dtype=cv2.CV_8U)
+    add_noise(out, scene, window, sigma / NOISE_SCALE)
     if light.blur > 0.3:
         out = cv2.GaussianBlur(out, (0, 0), light.blur)
     return out

@@ -95,13 +95,6 @@ class Scene:
                 self._blurred.pop(next(iter(self._blurred)))
         return self._blurred[taps]
 
-    def noise_window(self, window: tuple[int, int, int, int]) -> np.ndarray:
-        """The scene's sensor-noise pattern (int16, NOISE_SCALE per σ) over a window of the frame."""
-        x, y, w, h = window
-        ox, oy = x % NOISE_TILE, y % NOISE_TILE
-        reps = (-(-(oy + h) // NOISE_TILE), -(-(ox + w) // NOISE_TILE), 1)
-        return np.tile(self.noise, reps)[oy: oy + h, ox: ox + w]
-
 
 def _tufts(rng: np.random.Generator, count: int, x_range: tuple[float, float], z_range: tuple[float, float],
            ground_y: float, height: tuple[float, float]) -> list[Tuft]:
