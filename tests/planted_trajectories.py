@@ -3,7 +3,8 @@
 The true trajectory is hunting-like: the rail moves laterally in the image (camera on the bogie)
 with a sinusoid and a slow drift, the wheel point follows it with the lateral displacement D,
 itself a sinusoid. The detection adds per-coordinate jitter, isolated outliers of one point and
-bursts in which the wheel and rail points are lost (occlusion by vegetation).
+bursts in which the wheel and rail points are lost (occlusion by vegetation). `detector_faults`
+plants the same faults on any true trajectory (e.g. a synthetic sequence's ground truth).
 """
 
 from __future__ import annotations
@@ -47,6 +48,27 @@ def true_trajectory(n: int, rng: np.random.Generator, fps: float = FPS) -> np.nd
     return points
 
 
+def detector_faults(
+    truth: np.ndarray,
+    corner_case: list[str],
+    rng: np.random.Generator,
+    jitter_px: float = 0.8,
+    outlier_rate: float = 0.03,
+    corner_loss: float = 1.0,
+) -> np.ndarray:
+    """Detections of a true (N, 3, 2) trajectory: jitter, isolated one-coordinate outliers, and inside
+    corner cases (a share `corner_loss` of their frames) P_w and P_r1 lost together, as under vegetation."""
+    n = len(truth)
+    detection = truth + rng.normal(0.0, jitter_px, truth.shape)
+    for k in np.flatnonzero(rng.random(n) < outlier_rate):
+        point, axis = rng.integers(0, 3), rng.integers(0, 2)
+        detection[k, point, axis] += rng.choice([-1, 1]) * rng.uniform(8.0, 40.0)
+    lost = np.flatnonzero((np.asarray(corner_case) != "") & (rng.random(n) < corner_loss))
+    offsets = rng.uniform(10.0, 40.0, len(lost)) * rng.choice([-1, 1], len(lost))
+    detection[lost, :2, :] += offsets[:, None, None] + rng.normal(0.0, 4.0, (len(lost), 2, 2))
+    return detection
+
+
 def plant(
     n: int = 900,
     seed: int = 0,
@@ -58,15 +80,10 @@ def plant(
     """A planted sequence of n frames with jitter, isolated outliers and occlusion bursts."""
     rng = np.random.default_rng(seed)
     truth = true_trajectory(n, rng)
-    detection = truth + rng.normal(0.0, jitter_px, truth.shape)
-    for k in np.flatnonzero(rng.random(n) < outlier_rate):
-        point, axis = rng.integers(0, 3), rng.integers(0, 2)
-        detection[k, point, axis] += rng.choice([-1, 1]) * rng.uniform(8.0, 40.0)
     corner = [""] * n
     for start in rng.choice(np.arange(30, n - burst_frames, 2 * burst_frames), size=bursts, replace=False):
-        lost = slice(start, start + burst_frames)
-        detection[lost, :2, :] += rng.uniform(15.0, 40.0) * rng.choice([-1, 1]) + rng.normal(0.0, 4.0, (burst_frames, 2, 2))
-        corner[lost] = ["vegetation"] * burst_frames
+        corner[start : start + burst_frames] = ["vegetation"] * burst_frames
+    detection = detector_faults(truth, corner, rng, jitter_px, outlier_rate)
     return Planted(truth=truth, detection=detection, times=np.arange(n) / FPS, corner_case=corner)
 
 

@@ -177,13 +177,26 @@ def test_rule5_signal_displacement_or_wheel_alone():
     assert run(rule_engine(rule5_signal="wheel"), frames)[10].verdict == "accepted"
 
 
-def test_real_jump_is_reacquired_as_the_bound_widens():
+def test_real_jump_is_reacquired_after_a_plausible_chain():
     frames = steady(jitter_px=0.1)
-    frames[10:, 0, 0] += 15.0  # D jumps by 11.7 mm and stays
+    frames[10:, 0, 0] += 15.0  # D jumps by 11.7 mm and stays: rule 5 against the held output
     steps = run(rule_engine(), frames)
-    assert steps[10].verdict == "inherited"
-    # two frame periods since the last measurement: 0.5 · 18 · (2/30)² = 40 mm
-    assert [s.verdict for s in steps[11:]] == ["accepted"] * (len(frames) - 11)
+    assert [(s.verdict, s.fired_rules) for s in steps[10:12]] == [("inherited", ("rule5",))] * 2
+    # frames 10, 11, 12 are plausible among themselves: the third restarts tracking
+    assert (steps[12].verdict, steps[12].fired_rules) == ("accepted", ("reacquired",))
+    np.testing.assert_allclose(steps[12].points, frames[12], atol=1e-4)
+    assert [s.verdict for s in steps[13:]] == ["accepted"] * (len(frames) - 13)
+    locked = run(rule_engine(reacquire_frames=0), frames)
+    assert [s.verdict for s in locked[10:]] == ["inherited"] * (len(frames) - 10)
+
+
+def test_outliers_that_do_not_persist_are_not_reacquired():
+    frames = steady(jitter_px=0.1)
+    frames[10:12, 0, 0] += 15.0  # two consistent outlier frames, then back
+    steps = run(rule_engine(), frames)
+    assert [s.verdict for s in steps[10:12]] == ["inherited"] * 2
+    assert [s.verdict for s in steps[12:]] == ["accepted"] * (len(frames) - 12)
+    assert all(s.fired_rules == () for s in steps[12:])
 
 
 def test_nonfinite_detection_inherits():

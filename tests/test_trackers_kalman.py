@@ -8,7 +8,7 @@ import pytest
 from benchbench.config import build_plugin
 from benchbench.contracts import Calibration
 from benchbench.keypoints import displacement_mm
-from planted_trajectories import MM_PER_PX, plant, track
+from planted_trajectories import MM_PER_PX, Planted, detector_faults, plant, track
 
 FPS = 30.0
 STILL = np.array([[100.0, 120.0], [80.0, 128.0], [170.0, 128.0]])
@@ -33,12 +33,13 @@ def step_trajectory(step_mm: float, n: int = 160, at: int = 100, jitter_px: floa
     return truth, truth + np.random.default_rng(seed).normal(0.0, jitter_px, truth.shape)
 
 
-@pytest.mark.parametrize("step_mm, frames", [(3.0, 2), (5.0, 2), (8.0, 2), (12.0, 3), (20.0, 3)])
+@pytest.mark.parametrize("step_mm, frames", [(3.0, 2), (5.0, 2), (8.0, 3), (12.0, 3), (20.0, 3)])
 def test_step_response_follows_a_real_lateral_step(step_mm, frames):
     """The mean response over jitter draws reaches and holds the new level `frames` after the step.
 
     Steps beyond the innovation gate (~4 mm after steady tracking) or rule 5's 10 mm bound are
-    held for a frame or two until they persist, then followed.
+    held for a frame or two until they persist (the gate's persistence, the rules' re-acquisition
+    chain), then followed.
     """
     at = 100
     responses = []
@@ -77,6 +78,43 @@ def test_rmse_gain_over_the_rule_engine_on_planted_trajectories():
     assert mean["kalman"] <= 0.8 * mean["rule_engine"]
 
 
+def synthetic_motion() -> list[tuple[np.ndarray, list[str], float, float]]:
+    """The true points, corner-case labels, mm_per_px and fps of the six synthetic sequences (not rendered)."""
+    from benchbench.data.synthetic.sequences import SEQUENCES, SequencesSpec, plan_sequence
+
+    spec = SequencesSpec()
+    out = []
+    for name in SEQUENCES:
+        plan = plan_sequence(spec, name)
+        truth = np.stack([plan.keypoints(k) for k in range(plan.frames)]).astype(np.float64)
+        out.append((truth, [plan.corner_case(k) or "" for k in range(plan.frames)], plan.mm_per_px, spec.fps))
+    return out
+
+
+def test_rmse_gain_on_the_synthetic_sequences_motion():
+    """The six synthetic sequences' true motion (hunting 0.5–3 Hz, drift, bounce) with planted detector faults.
+
+    corner_loss 0.2 loses P_w and P_r1 on a fifth of the corner-case frames, 12% of all frames
+    implausible (near the top of Tab. 4's LightPointNet range, 1–10%); at 0.6 (29%) long
+    occlusions, which no tracker can see through, dominate the error.
+    """
+    motion = synthetic_motion()
+    ratios = {}
+    for loss in (0.2, 0.6):
+        errors = {"rule_engine": [], "kalman": []}
+        for k, (truth, corner, mm_per_px, fps) in enumerate(motion):
+            detection = detector_faults(truth, corner, np.random.default_rng(100 + k), corner_loss=loss)
+            planted = Planted(truth, detection, np.arange(len(truth)) / fps, corner, mm_per_px, fps)
+            for name in errors:
+                points, _, _ = track(tracker(name), planted)
+                errors[name].append(displacement_mm(points, mm_per_px) - displacement_mm(truth, mm_per_px))
+        rmse = {name: float(np.sqrt(np.mean(np.concatenate(e) ** 2))) for name, e in errors.items()}
+        ratios[loss] = rmse["kalman"] / rmse["rule_engine"]
+        print(f"synthetic motion, corner_loss {loss}: D RMSE (mm)", {n: round(v, 3) for n, v in rmse.items()}, f"ratio {ratios[loss]:.2f}")
+    assert ratios[0.2] <= 0.8
+    assert ratios[0.6] < 1.0
+
+
 def test_rmse_gain_on_pure_jitter():
     planted = plant(seed=4, outlier_rate=0.0, bursts=0)
     d_true = displacement_mm(planted.truth, MM_PER_PX)
@@ -105,6 +143,11 @@ def test_innovation_gate_catches_an_outlier_under_th0():
     assert abs(d[20] - displacement_mm(truth[20], MM_PER_PX)) < 1.0
     _, verdicts, _ = tracked_displacement(tracker(meas_sigma_mm=0.5, gate_sigma=0.0), detections)
     assert verdicts[20] == "accepted"
+
+
+def test_coasting_velocity_must_fade():
+    with pytest.raises(ValueError, match="coast_velocity_keep"):
+        tracker(coast_velocity_keep=1.0)
 
 
 def test_first_frame_and_nonfinite():

@@ -24,8 +24,14 @@ Readings of Tab. 3 that the table leaves open (see ../shared/paper-notes.md):
   of all frames.
 - Rule 5: Tab. 3 writes ΔD = |x_w,t − x_w,t−1| (the wheel point alone) while the text and the
   name ΔD mean the displacement D = x_w − x_r1; `rule5_signal` picks either ("displacement" by
-  default). Its bound 0.5 · a_ymax · Δt² has no velocity term; Δt is the time since the previous
-  points were measured, so after inherited frames the bound widens and real motion is re-acquired.
+  default). Its bound 0.5 · a_ymax · Δt² has no velocity term; Δt is the frame interval.
+- Re-acquisition (not in the paper): rules 2, 4 and 5 compare with the previous output, which
+  stays put while frames are inherited; if the true D moved on meanwhile (a long occlusion, a
+  real jump) every later detection would break rule 5 and the engine would never recover. So when
+  `reacquire_frames` detections in a row are rejected by those relative rules only, yet are
+  plausible among themselves (each passes all rules against the one before it), the last is taken
+  as a new start (verdict accepted, marked "reacquired"). An isolated outlier never forms such a
+  chain; the absolute rules 1 and 3 still reject.
 """
 
 from __future__ import annotations
@@ -37,8 +43,12 @@ from typing import Sequence
 from benchbench.contracts import VERDICTS
 
 RULES: tuple[str, ...] = ("rule1", "rule2", "rule3", "rule4", "rule5")
+RELATIVE_RULES: frozenset[str] = frozenset({"rule2", "rule4", "rule5"})
+"""Rules that compare with the previous frame (the others compare with the reference)."""
 NONFINITE = "nonfinite"
 """What a frame whose detection holds NaN or inf is marked with (it is rejected, not a rule)."""
+REACQUIRED = "reacquired"
+"""What a frame is marked with when it restarts tracking after a long rejection (see the module doc)."""
 RULE5_SIGNALS: tuple[str, ...] = ("displacement", "wheel")
 
 Points = Sequence[Sequence[float]]
@@ -61,6 +71,8 @@ class PlausibilityConfig:
     """Rule 5 on D = x_w − x_r1 ("displacement", the text) or on x_w alone ("wheel", Tab. 3's formula)."""
     rules: list[str] = field(default_factory=lambda: list(RULES))
     """The rules that are checked (an ablation leaves some out)."""
+    reacquire_frames: int = 3
+    """Rejected detections in a row, plausible among themselves, after which tracking restarts (0: never)."""
 
 
 @dataclass(frozen=True)
@@ -78,10 +90,14 @@ class Reference:
 
 @dataclass(frozen=True)
 class RuleCheck:
-    """Which rules a detection breaks: between TH1 and TH0 (`corrected`), beyond TH0 (`rejected`)."""
+    """Which rules a detection breaks: between TH1 and TH0 (`corrected`), beyond TH0 (`rejected`).
+
+    `notes` are marks that do not change the verdict (REACQUIRED).
+    """
 
     corrected: tuple[str, ...] = ()
     rejected: tuple[str, ...] = ()
+    notes: tuple[str, ...] = ()
 
     @property
     def verdict(self) -> str:
@@ -90,12 +106,13 @@ class RuleCheck:
 
     @property
     def fired(self) -> tuple[str, ...]:
-        """Every rule that fired, in rule order."""
-        return tuple(sorted(self.corrected + self.rejected))
+        """Every rule that fired, in rule order, then the notes."""
+        return tuple(sorted(self.corrected + self.rejected)) + self.notes
 
 
 ACCEPTED = RuleCheck()
 NONFINITE_CHECK = RuleCheck(rejected=(NONFINITE,))
+REACQUIRED_CHECK = RuleCheck(notes=(REACQUIRED,))
 
 
 def sigma_y(points: Points, y_ref: Sequence[float]) -> float:
@@ -177,6 +194,40 @@ class Rules:
         return RuleCheck(corrected=tuple(corrected), rejected=tuple(rejected))
 
 
+class Reacquisition:
+    """Counts rejected detections in a row that break only relative rules yet are plausible among themselves."""
+
+    def __init__(self, rules: Rules) -> None:
+        self.rules = rules
+        self.frames = rules.config.reacquire_frames
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the chain and the last detection."""
+        self.chain = 0
+        self.last: Points | None = None
+
+    def used(self, detection: Points) -> None:
+        """A detection was used: no chain, and it is the one the next is compared with."""
+        self.chain = 0
+        self.last = detection
+
+    def rejected(self, detection: Points, check: RuleCheck, reference: Reference, mm_per_px: float, dt_s: float) -> bool:
+        """Record a rejected detection; True if it completes a chain and so restarts tracking."""
+        relative_only = bool(check.rejected) and all(rule in RELATIVE_RULES for rule in check.rejected)
+        if self.frames <= 0 or not relative_only:
+            self.chain = 0
+            self.last = detection if check.rejected != NONFINITE_CHECK.rejected else None
+            return False
+        follows = self.last is not None and not self.rules.check(self.last, detection, reference, mm_per_px, dt_s).rejected
+        self.chain = self.chain + 1 if follows else 1
+        self.last = detection
+        if self.chain >= self.frames:
+            self.chain = 0
+            return True
+        return False
+
+
 def check_scale(mm_per_px: float, fps: float) -> None:
     """Refuse a calibration whose scale or frame rate is not positive (every threshold depends on them)."""
     if not (mm_per_px > 0 and fps > 0):
@@ -193,12 +244,13 @@ def frame_interval(t: float, t_previous: float | None, fps: float) -> float:
 class RuleEngine:
     """The paper's rule engine on point lists: reset per sequence, then one step per frame.
 
-    The rules compare a detection with the previous frame's output; Δt of rule 5 is the time
-    since that output was last measured (it grows while frames are inherited).
+    The rules compare a detection with the previous frame's output; a chain of rejected but
+    mutually plausible detections restarts tracking (Reacquisition).
     """
 
     def __init__(self, config: PlausibilityConfig) -> None:
         self.rules = Rules(config)
+        self.reacquisition = Reacquisition(self.rules)
         self.reset(1.0, 30.0)
 
     def reset(self, mm_per_px: float, fps: float, reference: Points | None = None) -> None:
@@ -209,26 +261,31 @@ class RuleEngine:
         self.reference = None if reference is None else Reference.of(reference)
         self.previous: list[list[float]] | None = None
         self.t_previous: float | None = None
-        self.since_measured = 0.0
+        self.reacquisition.reset()
 
     def step(self, points: list[list[float]], t: float) -> tuple[list[list[float]], RuleCheck]:
         """The output points of one frame and the rules its detection broke."""
         interval = frame_interval(t, self.t_previous, self.fps)
         self.t_previous = t
-        if not is_finite(points):
-            self.since_measured += interval
-            return (points if self.previous is None else self.previous), NONFINITE_CHECK
         if self.previous is None:
+            if not is_finite(points):
+                return points, NONFINITE_CHECK
             if self.reference is None:
                 self.reference = Reference.of(points)
-            self.previous, self.since_measured = points, 0.0
+            self.previous = points
+            self.reacquisition.used(points)
             return points, ACCEPTED
-        self.since_measured += interval
-        check = self.rules.check(self.previous, points, self.reference, self.mm_per_px, self.since_measured)
+        check = NONFINITE_CHECK if not is_finite(points) else self.rules.check(
+            self.previous, points, self.reference, self.mm_per_px, interval
+        )
         if check.rejected:
-            return self.previous, check
+            if not self.reacquisition.rejected(points, check, self.reference, self.mm_per_px, interval):
+                return self.previous, check
+            self.previous = points
+            return points, REACQUIRED_CHECK
+        self.reacquisition.used(points)
         if check.corrected:
             previous = self.previous
             points = [[(previous[i][0] + points[i][0]) * 0.5, (previous[i][1] + points[i][1]) * 0.5] for i in range(3)]
-        self.previous, self.since_measured = points, 0.0
+        self.previous = points
         return points, check

@@ -7,8 +7,9 @@ and `fired_rules`. Names are flat (DESIGN.md); `<name>@<sequence>` is the same m
 
 - implausible_rate (and .rule1 … .rule5): share of frames whose RAW detection breaks a rule at
   TH0, counted as the paper's Tab. 4 counts it: by the rule engine run on the raw detections (so a
-  frame after an outlier is compared with the last plausible frame, not with the outlier). The
-  total also counts detections that are not finite. It does not depend on the run's tracker.
+  frame after an outlier is compared with the last plausible frame, not with the outlier; a frame
+  that re-acquires after a long rejection is not counted). The total also counts detections that
+  are not finite. It does not depend on the run's tracker.
 - corrected_rate, inherited_rate: shares of the run's tracker verdicts.
 - disp_rmse_mm, disp_max_mm: RMSE and maximum of |D_pred − D_gt| over labelled frames, D in mm;
   `.raw` the same for the detector's points; `.corner` / `.normal` inside / outside corner cases.

@@ -9,11 +9,13 @@ three y coordinates. (The first two channels share the centre's measurement nois
 them independently ignores that correlation, which costs a little optimality, not correctness.)
 
 Gates: a detection that breaks a rule at TH0 is not used (the frame is "inherited": its points
-are the filter's prediction, whose velocity fades while coasting), one between TH1 and TH0 is used
-with inflated measurement noise ("corrected"). Outliers below TH0 are caught by an innovation gate
-on the lateral channels, which lets a detection through as real motion once it persists for
-`gate_reacquire_frames` frames. Because the measurement noise is the detector's jitter, the gain
-stays high enough that a real lateral step of a few mm is followed within two or three frames
+are the filter's prediction with the velocity faded, by default the last estimate held), one
+between TH1 and TH0 is used with a much inflated measurement noise ("corrected"). Outliers below
+TH0 are caught by an innovation gate on the lateral channels, which lets a detection through as
+real motion once it persists for `gate_reacquire_frames` frames; a chain of detections rejected
+by the relative rules only restarts the filters (Reacquisition, as in the rule engine). Because
+the measurement noise is the detector's jitter, the gain stays high: a real lateral step of a few
+mm is followed within one or two frames, larger ones within three
 (tests/test_trackers_kalman.py checks the step response).
 """
 
@@ -27,7 +29,9 @@ from benchbench.contracts import Calibration, PluginConfig, Tracker, TrackStep
 from benchbench.metrics.plausibility import (
     ACCEPTED,
     NONFINITE_CHECK,
+    REACQUIRED_CHECK,
     PlausibilityConfig,
+    Reacquisition,
     Reference,
     RuleCheck,
     Rules,
@@ -89,6 +93,11 @@ def from_channels(c: tuple[float, ...]) -> list[list[float]]:
     return [[c[1] + c[0], c[3]], [c[1] - half, c[4]], [c[1] + half, c[5]]]
 
 
+def track_step(points: list[list[float]], check: RuleCheck) -> TrackStep:
+    """The TrackStep of a point list and the check that decided it."""
+    return TrackStep(points=np.array(points, dtype=np.float32), verdict=check.verdict, fired_rules=check.fired)
+
+
 class KalmanTracker(Tracker):
     """Smooths the points with Kalman filters whose updates are gated by the rules of Tab. 3."""
 
@@ -106,10 +115,12 @@ class KalmanTracker(Tracker):
         """Acceleration noise of the rail-head width in the image (wear, perspective: nearly constant)."""
         y_accel_sigma_mm_s2: float = 400.0
         """Vertical acceleration noise of the points (vibration, wheel bounce)."""
-        corrected_noise_factor: float = 4.0
-        """Measurement variance × this for a detection between TH1 and TH0."""
-        coast_velocity_keep: float = 0.5
-        """Share of the velocity kept per rejected frame: a long gap is bridged by holding, not extrapolating."""
+        corrected_noise_factor: float = 100.0
+        """Measurement variance × this for a detection between TH1 and TH0: such detections are mostly faulty,
+        so they nudge the estimate instead of halving the error as the rule engine's mean does."""
+        coast_velocity_keep: float = 0.0
+        """Share of the velocity kept per rejected frame, in [0, 1): 0 holds the estimate through a gap as the
+        rule engine does; near 1 the prediction runs away during long occlusions."""
         gate_sigma: float = 3.5
         """Innovation gate in standard deviations on the lateral channels (0: off); catches outliers under TH0."""
         gate_reacquire_frames: int = 2
@@ -119,7 +130,10 @@ class KalmanTracker(Tracker):
 
     def __init__(self, config: Config) -> None:
         super().__init__(config)
+        if not 0.0 <= config.coast_velocity_keep < 1.0:
+            raise ValueError(f"coast_velocity_keep must be in [0, 1), got {config.coast_velocity_keep}")
         self.rules = Rules(config)
+        self.reacquisition = Reacquisition(self.rules)
         self.reset(Calibration(mm_per_px=1.0))
 
     def reset(self, calibration: Calibration) -> None:
@@ -144,7 +158,7 @@ class KalmanTracker(Tracker):
         self.filters: list[ConstantVelocity] = []
         self.previous: list[list[float]] | None = None
         self.t_previous: float | None = None
-        self.since_measured = 0.0
+        self.reacquisition.reset()
         self.gated_run = 0
 
     def update(self, points: np.ndarray, t: float) -> TrackStep:
@@ -154,13 +168,17 @@ class KalmanTracker(Tracker):
         self.t_previous = t
         if not self.filters:
             if not is_finite(detection):
-                return TrackStep(points=np.array(detection, dtype=np.float32), verdict=NONFINITE_CHECK.verdict, fired_rules=NONFINITE_CHECK.fired)
+                return track_step(detection, NONFINITE_CHECK)
             self.start(detection)
-            return TrackStep(points=np.array(detection, dtype=np.float32), verdict=ACCEPTED.verdict)
-        self.since_measured += interval
+            return track_step(detection, ACCEPTED)
         check = NONFINITE_CHECK if not is_finite(detection) else self.rules.check(
-            self.previous, detection, self.reference, self.mm_per_px, self.since_measured
+            self.previous, detection, self.reference, self.mm_per_px, interval
         )
+        if check.rejected and self.reacquisition.rejected(detection, check, self.reference, self.mm_per_px, interval):
+            self.start(detection)
+            return track_step(detection, REACQUIRED_CHECK)
+        if check.rejected:
+            self.coast()
         for f in self.filters:
             f.predict(interval)
         if not check.rejected:
@@ -168,16 +186,19 @@ class KalmanTracker(Tracker):
             factor = self.config.corrected_noise_factor if check.corrected else 1.0
             if self.gated(channels, factor):
                 check = RuleCheck(corrected=check.corrected, rejected=(GATE,))
+                self.coast()
             else:
                 for f, z, r in zip(self.filters, channels, self.meas_var):
                     f.update(z, r * factor)
-                self.since_measured = 0.0
-        if check.rejected:
-            keep = self.config.coast_velocity_keep
-            for f in self.filters:
-                f.velocity *= keep
+                self.reacquisition.used(detection)
         self.previous = from_channels(tuple(f.position for f in self.filters))
-        return TrackStep(points=np.array(self.previous, dtype=np.float32), verdict=check.verdict, fired_rules=check.fired)
+        return track_step(self.previous, check)
+
+    def coast(self) -> None:
+        """A rejected frame: let the velocity fade, so that a gap is bridged by holding, not extrapolating."""
+        keep = self.config.coast_velocity_keep
+        for f in self.filters:
+            f.velocity *= keep
 
     def gated(self, channels: tuple[float, ...], factor: float) -> bool:
         """True if a lateral channel's innovation is beyond the gate (the frame is rejected).
@@ -204,7 +225,7 @@ class KalmanTracker(Tracker):
         return False
 
     def start(self, detection: list[list[float]]) -> None:
-        """Create the filters at the first detection (reference from it unless calibrated)."""
+        """Create the filters at a detection: a sequence's first, or one that re-acquires (reference kept)."""
         if self.reference is None:
             self.reference = Reference.of(detection)
         self.filters = [
@@ -212,4 +233,5 @@ class KalmanTracker(Tracker):
             for q, z, r in zip(self.accel_var, to_channels(detection), self.meas_var)
         ]
         self.previous = detection
-        self.since_measured = 0.0
+        self.reacquisition.used(detection)
+        self.gated_run = 0

@@ -3,7 +3,9 @@
 Each frame's detection is checked against the five rules of Tab. 3 (benchbench.metrics.plausibility,
 where the readings of the table are written down): accepted below TH1, corrected to the mean of the
 previous and current points between TH1 and TH0 (rules 1–3), inherited from the previous frame
-beyond TH0 (any rule).
+beyond TH0 (any rule). A chain of `reacquire_frames` rejected detections that break only the
+relative rules (2, 4, 5) but are plausible among themselves restarts tracking (an addition to the
+paper, against lock-out after a long occlusion).
 """
 
 from __future__ import annotations
