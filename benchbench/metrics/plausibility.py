@@ -48,7 +48,7 @@ RELATIVE_RULES: frozenset[str] = frozenset({"rule2", "rule4", "rule5"})
 NONFINITE = "nonfinite"
 """What a frame whose detection holds NaN or inf is marked with (it is rejected, not a rule)."""
 REACQUIRED = "reacquired"
-"""What a frame is marked with when it restarts tracking after a long rejection (see the module doc)."""
+"""What a frame is marked with when it restarts tracking after a chain of rejections (see the module doc)."""
 RULE5_SIGNALS: tuple[str, ...] = ("displacement", "wheel")
 
 Points = Sequence[Sequence[float]]
@@ -217,7 +217,7 @@ class Reacquisition:
         relative_only = bool(check.rejected) and all(rule in RELATIVE_RULES for rule in check.rejected)
         if self.frames <= 0 or not relative_only:
             self.chain = 0
-            self.last = detection if check.rejected != NONFINITE_CHECK.rejected else None
+            self.last = None if NONFINITE in check.rejected else detection
             return False
         follows = self.last is not None and not self.rules.check(self.last, detection, reference, mm_per_px, dt_s).rejected
         self.chain = self.chain + 1 if follows else 1
