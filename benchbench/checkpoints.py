@@ -124,3 +124,42 @@ def load_into(network: nn.Module, path: str | Path, input_shape: tuple[int, int,
     weights = {k: v.to(reference[k].dtype) if k in reference else v for k, v in payload["state_dict"].items()}
     network.load_state_dict(weights)
     return meta
+
+
+def export_weights(source: str | Path, target: str | Path, half: bool = True) -> Path:
+    """Copy a checkpoint's weights and metadata (no optimiser state) to `target`, fp16 if `half`."""
+    payload = read_checkpoint(source)
+    weights = {
+        k: (v.to(torch.float16) if half and v.is_floating_point() else v) for k, v in payload["state_dict"].items()
+    }
+    meta = dict(payload["meta"])
+    meta["storage_dtype"] = "float16" if half else meta.get("storage_dtype", "float32")
+    out = Path(target)
+    _atomic_torch_save({"meta": meta, "state_dict": weights}, out)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`show PATH` prints a checkpoint's metadata; `export SRC DST [--fp32]` writes shippable weights."""
+    import argparse
+    import json
+
+    parser = argparse.ArgumentParser(prog="python -m benchbench.checkpoints", description=main.__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    show = sub.add_parser("show", help="print the metadata of a checkpoint")
+    show.add_argument("path")
+    export = sub.add_parser("export", help="weights + metadata only (fp16 unless --fp32), e.g. for plugins/detectors/weights/")
+    export.add_argument("source")
+    export.add_argument("target")
+    export.add_argument("--fp32", action="store_true", help="keep float32 storage")
+    args = parser.parse_args(argv)
+    if args.command == "show":
+        print(json.dumps(read_checkpoint(args.path)["meta"], indent=1, default=str))
+    else:
+        out = export_weights(args.source, args.target, half=not args.fp32)
+        print(f"{out} ({out.stat().st_size / 2**20:.1f} MiB, sha256 {file_sha256(out)})")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

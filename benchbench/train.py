@@ -23,6 +23,7 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 from torch import nn
 from tqdm import tqdm
 
+from benchbench.augment import AugmentConfig, Augmenter, PaperAugmentation
 from benchbench.checkpoints import CheckpointMeta, checkpoint_meta, read_checkpoint, save_checkpoint
 from benchbench.config import build_plugin, register_configs
 from benchbench.keypoints import CROP_SIZE, HEATMAP_STRIDE, pixel_to_cell
@@ -38,9 +39,10 @@ SELECTION_METRIC = "err_px_mean.mean3"
 class TrainProfile:
     """How long and how hard to train; `quick` for tests, `full` sized for this machine's CPU."""
 
-    epochs: int = 20
-    milestones: list[float] = field(default_factory=lambda: [0.3, 0.6, 0.9])
-    """Learning-rate drops as fractions of the epochs (the paper's code: 30/60/90 of 100 epochs)."""
+    epochs: int = 10
+    milestones: list[float] = field(default_factory=lambda: [0.5, 0.8])
+    """Learning-rate drops as fractions of the epochs (the paper's code: 30/60/90 of 100 epochs;
+    a short CPU run keeps the high rate longer, since its last 40% at ≤ 1e-5 would be wasted)."""
     gamma: float = 0.1
     lr: float = 1e-3
     batch_size: int = 16
@@ -57,23 +59,7 @@ class TrainProfile:
 QUICK = TrainProfile(epochs=3, milestones=[0.67], batch_size=8, max_steps=300, train_limit=64, val_limit=24,
                      stage2_epochs=2)
 FULL = TrainProfile()
-
-
-@dataclass
-class AugmentEntry:
-    """One corruption plugin used as training augmentation, applied with probability p."""
-
-    name: str = MISSING
-    p: float = 0.1
-    severity: int = 0
-    """Severity 1..5; 0 draws one uniformly from 1..3 per image (the paper's corrupted test set)."""
-
-
-def default_augment() -> list[AugmentEntry]:
-    """The paper's corruption families (Fig. 6) as augmentation, each at a modest probability."""
-    names = ["gaussian_noise", "shot_noise", "impulse_noise", "defocus_blur", "motion_blur", "snow",
-             "frost", "fog", "brightness", "darkness", "occlusion"]
-    return [AugmentEntry(name=n, p=0.06) for n in names]
+PAPER = TrainProfile(epochs=100, milestones=[0.3, 0.6, 0.9], stage2_epochs=100)
 
 
 @dataclass
@@ -88,7 +74,8 @@ class TrainConfig:
     profile: TrainProfile = MISSING
     train_split: str = "train"
     val_split: str = "val"
-    augment: list[AugmentEntry] = field(default_factory=default_augment)
+    augment: AugmentConfig = field(default_factory=PaperAugmentation)
+    """Training augmentation from the corruption plugins (augment.entries=[]: clean training)."""
     seed: int = 0
     out: str = ""
     """Checkpoint folder; empty: <cache>/train/<detector> (where the detector looks for weights)."""
@@ -99,6 +86,8 @@ class TrainConfig:
     channels_last: bool = True
     threads: int = 0
     """torch threads (0: torch's default)."""
+    workers: int = 1
+    """Background processes preparing augmented batches (0: augment in the training process)."""
     sigma: float = 2.0
     """Gaussian heatmap target width in heatmap cells (heatmap objectives)."""
 
@@ -112,6 +101,7 @@ def store_train_configs() -> None:
     store.store(name="benchbench_train", node=TrainConfig)
     store.store(group="profile", name="quick", node=QUICK)
     store.store(group="profile", name="full", node=FULL)
+    store.store(group="profile", name="paper", node=PAPER)
 
 
 def compose_config(overrides: list[str]) -> DictConfig:
@@ -161,13 +151,6 @@ def load_split(dataset: DictConfig, split: str, limit: int = 0) -> Split:
     if limit:
         fingerprint = hashlib.sha256(f"{fingerprint}:{limit}".encode()).hexdigest()
     return Split(stacked, keypoints, np.asarray(scale, dtype=np.float64), fingerprint)
-
-
-def make_augmenter(entries: list[Any]) -> Callable[[np.ndarray, np.ndarray, np.random.Generator], tuple[np.ndarray, np.ndarray]]:
-    """(image, keypoints, rng) -> (image, keypoints) applying each entry's corruption with its probability."""
-    from benchbench.augment import Augmenter
-
-    return Augmenter([dict(e) for e in entries])
 
 
 # --- objectives -----------------------------------------------------------------------------
@@ -233,11 +216,49 @@ def stages_for(objective: str, profile: TrainProfile) -> list[Stage]:
 
 # --- loop -----------------------------------------------------------------------------------
 
-def batches(n: int, batch_size: int, rng: np.random.Generator) -> Iterator[np.ndarray]:
+def batches(n: int, batch_size: int, rng: np.random.Generator) -> list[np.ndarray]:
     """Shuffled index batches covering n samples once (the last one may be smaller)."""
     order = rng.permutation(n)
-    for start in range(0, n, batch_size):
-        yield order[start : start + batch_size]
+    return [order[start : start + batch_size] for start in range(0, n, batch_size)]
+
+
+class AugmentedBatches(torch.utils.data.Dataset):
+    """Batch i of an epoch, augmented; each sample's rng comes from (seed, epoch, index), so the
+    result does not depend on the worker that makes it or on where a resumed run starts."""
+
+    def __init__(self, split: "Split", augmenter: Augmenter | None, order: list[np.ndarray], seed: int, epoch: int) -> None:
+        self.split, self.augmenter, self.order, self.seed, self.epoch = split, augmenter, order, seed, epoch
+
+    def __len__(self) -> int:
+        return len(self.order)
+
+    def __getitem__(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        index = self.order[i]
+        images, keypoints = self.split.images[index], self.split.keypoints[index]
+        if self.augmenter is not None:
+            pairs = [self.augmenter.apply(im, kp, np.random.default_rng([self.seed, self.epoch, int(j)]))
+                     for im, kp, j in zip(images, keypoints, index)]
+            images = np.stack([p[0] for p in pairs])
+            keypoints = np.stack([p[1] for p in pairs]).astype(np.float32)
+        return images, keypoints
+
+
+def _worker_init(_: int) -> None:
+    """Augmentation workers use one OpenCV thread: the training process owns the other cores."""
+    import cv2
+
+    cv2.setNumThreads(1)
+
+
+def epoch_batches(split: "Split", augmenter: Augmenter | None, order: list[np.ndarray], seed: int, epoch: int,
+                  workers: int) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+    """The epoch's (images, keypoints) batches, augmented in `workers` background processes (0: here)."""
+    data = AugmentedBatches(split, augmenter, order, seed, epoch)
+    if workers <= 0 or augmenter is None:
+        return (data[i] for i in range(len(data)))
+    loader = torch.utils.data.DataLoader(data, batch_size=None, shuffle=False, num_workers=workers,
+                                         worker_init_fn=_worker_init, prefetch_factor=4)
+    return ((np.asarray(im), np.asarray(kp)) for im, kp in loader)
 
 
 def as_batch(images: np.ndarray, channels_last: bool) -> torch.Tensor:
@@ -303,7 +324,7 @@ def train(cfg: DictConfig, command: str = "") -> Path:
     train_split = load_split(cfg.dataset, cfg.train_split, profile.train_limit)
     val_split = load_split(cfg.dataset, cfg.val_split, profile.val_limit)
     data_fingerprint = hashlib.sha256(f"{train_split.fingerprint}:{val_split.fingerprint}".encode()).hexdigest()
-    augment = make_augmenter(list(cfg.augment)) if cfg.augment else None
+    augment = Augmenter.from_config(cfg.augment) if cfg.augment.entries else None
 
     stages = stages_for(cls.objective, profile)
     total_epochs = sum(s.epochs for s in stages)
@@ -340,29 +361,28 @@ def train(cfg: DictConfig, command: str = "") -> Path:
                 net.load_state_dict(read_checkpoint(best_file)["state_dict"])
         params = set_trainable(net, stage)
         optimizer = torch.optim.Adam(params, lr=profile.lr)
-        scheduler = torch.optim.lr_scheduler.MultiStepLR(optimizer, milestones(profile, stage.epochs), profile.gamma)
         if payload is not None and payload.get("stage") == stage.name:
             optimizer.load_state_dict(payload["optimizer"])
-            scheduler.load_state_dict(payload["scheduler"])
+        # The rate is a function of (profile, epoch), so a resumed run follows the schedule it is given now.
+        done = state["epoch"] - first_epoch_of_stage
+        for group in optimizer.param_groups:
+            group["lr"] = group["initial_lr"] = profile.lr
+        scheduler = torch.optim.lr_scheduler.MultiStepLR(optimizer, milestones(profile, stage.epochs), profile.gamma)
+        for _ in range(done):
+            scheduler.step()
         while state["epoch"] < stage_end:
             epoch = state["epoch"]
             if profile.max_steps and state["step"] >= profile.max_steps:
                 break
             started = time.perf_counter()
             set_trainable(net, stage)
-            rng = np.random.default_rng([cfg.seed, epoch])
+            order = batches(len(train_split.images), profile.batch_size, np.random.default_rng([cfg.seed, epoch]))
             losses = []
-            steps = -(-len(train_split.images) // profile.batch_size)
-            bar = tqdm(batches(len(train_split.images), profile.batch_size, rng), total=steps,
+            bar = tqdm(epoch_batches(train_split, augment, order, cfg.seed, epoch, cfg.workers), total=len(order),
                        desc=f"{name} {stage.name} epoch {epoch + 1}/{total_epochs}", unit="step",
                        mininterval=1.0 if sys.stderr.isatty() else 30.0)
             last_val = state["history"][-1]["val"][SELECTION_METRIC] if state["history"] else float("nan")
-            for index in bar:
-                images, keypoints = train_split.images[index], train_split.keypoints[index]
-                if augment is not None:
-                    pairs = [augment(im, kp, rng) for im, kp in zip(images, keypoints)]
-                    images = np.stack([p[0] for p in pairs])
-                    keypoints = np.stack([p[1] for p in pairs]).astype(np.float32)
+            for images, keypoints in bar:
                 x = as_batch(images, cfg.channels_last)
                 with torch.autocast("cpu", dtype=torch.bfloat16, enabled=cfg.bf16):
                     loss = stage.loss(net, x, torch.from_numpy(keypoints), cfg.sigma)
@@ -389,7 +409,7 @@ def train(cfg: DictConfig, command: str = "") -> Path:
                 if stage_index == len(stages) - 1:
                     save_checkpoint(out / "best.pt", net, meta_for(epoch + 1, metrics))
             save_checkpoint(resume_file, net, meta_for(epoch + 1, metrics), train_state=state, stage=stage.name,
-                            optimizer=optimizer.state_dict(), scheduler=scheduler.state_dict())
+                            optimizer=optimizer.state_dict())
             tqdm.write(
                 f"{name} {stage.name} epoch {epoch + 1}: loss {entry['loss']:.4g}, "
                 f"val x-error {metrics[SELECTION_METRIC]:.2f} px, 0-1 px {metrics['bin_0_1.mean3']:.1%}, "
@@ -420,10 +440,12 @@ Options (Hydra overrides):
   detector=NAME            the detector to train; its options as detector.KEY=VALUE
   dataset=NAME             synthetic_stills (default) or labelme (dataset.root=DIR)
   train_split=train val_split=val
-  profile=quick|full       quick: a few hundred steps on a few images (tests); full: CPU-sized
+  profile=quick|full|paper quick: a few hundred steps on a few images (tests); full: CPU-sized
+                           (10 epochs, lr ×0.1 at 50% and 80%); paper: 100 epochs, ×0.1 at 30/60/90
   profile.epochs=N profile.batch_size=N profile.lr=X profile.milestones=[0.3,0.6,0.9]
-  augment=[]               no corruption augmentation (default: the paper's corruption families)
-  seed=0 resume=true out=DIR bf16=true channels_last=true threads=N sigma=2.0
+  augment.entries=[]       clean training (default: benchbench.augment's paper_entries: crops,
+                           flips, rotation, perspective, then `mixed` corruptions for half the images)
+  seed=0 resume=true out=DIR bf16=true channels_last=true threads=N workers=1 sigma=2.0
   --cfg                    print the resolved config and exit
 
 Examples:

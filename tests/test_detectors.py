@@ -1,0 +1,104 @@
+"""The CNN detector plugins: weights resolution, the one-line 'no weights' error, refusing foreign
+checkpoints, and the shipped LightPointNet on real synthetic stills."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from benchbench.checkpoints import CheckpointMeta, CheckpointMismatch, file_sha256, save_checkpoint
+from benchbench.config import build_plugin
+from benchbench.nn.detector import SHIPPED_WEIGHTS, MissingWeights
+from benchbench.nn.lightpointnet import LightPointNet
+
+SHIPPED = SHIPPED_WEIGHTS / "lightpointnet.pt"
+
+
+@pytest.fixture
+def empty_cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """A cache without trained checkpoints, so only shipped weights can be found."""
+    monkeypatch.setenv("BENCHBENCH_CACHE", str(tmp_path))
+    return tmp_path
+
+
+@pytest.mark.parametrize("name", ["poseresnet", "receptionnet", "blazepose"])
+def test_missing_weights_fail_with_one_line_saying_how_to_train(name: str, empty_cache: Path) -> None:
+    with pytest.raises(MissingWeights) as caught:
+        build_plugin("detector", {"name": name})
+    message = str(caught.value)
+    assert "\n" not in message
+    assert f"python -m benchbench.train detector={name}" in message
+    assert "auto_train=true" in message and "detector.weights=" in message
+    assert " h " in message or " min " in message  # how long it takes here
+
+
+def lpn_checkpoint(path: Path, input_shape: tuple[int, int, int] = (3, 256, 256)) -> Path:
+    """An untrained LightPointNet checkpoint with real metadata."""
+    meta = CheckpointMeta(detector="lightpointnet", network_class="", input_shape=input_shape)
+    return save_checkpoint(path, LightPointNet(), meta)
+
+
+def test_weights_of_another_network_are_refused(tmp_path: Path) -> None:
+    path = lpn_checkpoint(tmp_path / "lpn.pt")
+    with pytest.raises(CheckpointMismatch, match="LightPointNet.*not the .*ReceptionNet"):
+        build_plugin("detector", {"name": "receptionnet", "weights": str(path)})
+
+
+def test_weights_of_another_input_shape_are_refused(tmp_path: Path) -> None:
+    path = lpn_checkpoint(tmp_path / "lpn128.pt", (3, 128, 128))
+    with pytest.raises(CheckpointMismatch, match=r"input \(3, 128, 128\), not \(3, 256, 256\)"):
+        build_plugin("detector", {"name": "lightpointnet", "weights": str(path)})
+
+
+def test_weights_path_loads_any_checkpoint(tmp_path: Path) -> None:
+    path = lpn_checkpoint(tmp_path / "lpn.pt")
+    detector = build_plugin("detector", {"name": "lightpointnet", "weights": str(path)})
+    assert detector.weights_path == path
+    assert detector.fingerprint() == file_sha256(path)
+    assert detector.checkpoint.detector == "lightpointnet"
+
+
+needs_shipped = pytest.mark.skipif(not SHIPPED.is_file(), reason="no shipped LightPointNet weights yet")
+
+
+@needs_shipped
+def test_shipped_lightpointnet_is_the_default(empty_cache: Path) -> None:
+    detector = build_plugin("detector", {"name": "lightpointnet"})
+    assert detector.weights_path == SHIPPED
+    assert detector.fingerprint() == file_sha256(SHIPPED)
+    assert SHIPPED.stat().st_size < 20 * 2**20
+    meta = detector.checkpoint
+    assert meta.storage_dtype == "float16" and meta.epochs > 0 and meta.data_fingerprint
+    assert "err_px_mean.mean3" in meta.val_metrics
+
+
+@needs_shipped
+def test_shipped_lightpointnet_predicts_in_the_pixels_of_any_image_size(empty_cache: Path) -> None:
+    import cv2
+
+    detector = build_plugin("detector", {"name": "lightpointnet"})
+    rng = np.random.default_rng(0)
+    image = cv2.GaussianBlur((rng.random((256, 256, 3)) * 255).astype(np.uint8), (0, 0), 3)
+    points = detector.predict(image[None])
+    assert points.shape == (1, 3, 2) and points.dtype == np.float32
+    big = cv2.resize(image, (512, 512), interpolation=cv2.INTER_CUBIC)
+    points_big = detector.predict(big[None])
+    np.testing.assert_allclose(points_big, (points + 0.5) * 2 - 0.5, atol=3.0)
+    net_points = detector.network()(__import__("torch").from_numpy(detector.preprocess(image[None])))
+    np.testing.assert_allclose(net_points.detach().numpy(), points, atol=1e-3)
+
+
+@needs_shipped
+@pytest.mark.slow
+def test_shipped_lightpointnet_finds_the_points_on_synthetic_test_stills() -> None:
+    from benchbench.metrics.bins import point_metrics
+
+    data = build_plugin("dataset", {"name": "synthetic_stills", "split": "test"})
+    samples = [s for _, s in zip(range(96), data)]
+    detector = build_plugin("detector", {"name": "lightpointnet"})
+    pred = detector.predict(np.stack([s.image for s in samples]))
+    metrics = point_metrics(pred, np.stack([s.keypoints for s in samples]), 1.0)
+    print({k: round(v, 3) for k, v in metrics.items() if k.startswith("bin_")})
+    assert metrics["bin_0_1.mean3"] > 0.5 and metrics["bin_gt_20.mean3"] < 0.05

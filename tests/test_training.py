@@ -1,0 +1,92 @@
+"""benchbench.train: targets, schedule, freezing, checkpoints with metadata, resume, and a short
+training run on real synthetic stills that lowers the validation error."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from benchbench.checkpoints import CheckpointMeta, checkpoint_meta, load_into, read_checkpoint, save_checkpoint
+from benchbench.keypoints import cell_to_pixel, pixel_to_cell
+from benchbench.nn.blazepose import BlazePose
+from benchbench.nn.lightpointnet import LightPointNet
+from benchbench.train import FULL, PAPER, compose_config, gaussian_targets, milestones, set_trainable, stages_for, train
+
+
+def test_gaussian_targets_peak_at_the_points_cell() -> None:
+    rng = np.random.default_rng(1)
+    points = torch.from_numpy(rng.uniform(0, 255, size=(4, 3, 2)).astype(np.float32))
+    targets = gaussian_targets(points, 64, sigma=2.0)
+    assert targets.shape == (4, 3, 64, 64)
+    flat = targets.reshape(4, 3, -1).argmax(-1)
+    peak = torch.stack([flat % 64, flat // 64], dim=-1).numpy()
+    np.testing.assert_array_equal(peak, np.round(pixel_to_cell(points.numpy())))
+    # σ = 2 cells: one cell off the exact centre the target is exp(-1/8) of its peak value.
+    exact = torch.from_numpy(np.asarray(cell_to_pixel(np.full((1, 3, 2), 20.0)), dtype=np.float32))
+    one = gaussian_targets(exact, 64, sigma=2.0)[0, 0]
+    assert one[20, 20] == pytest.approx(1.0) and one[20, 21] == pytest.approx(np.exp(-1 / 8), rel=1e-5)
+
+
+def test_milestones_scale_the_papers_schedule() -> None:
+    assert milestones(PAPER, 100) == [30, 60, 90]
+    assert milestones(PAPER, 20) == [6, 12, 18]
+    assert milestones(FULL, 10) == [5, 8]
+
+
+def test_blazepose_second_stage_freezes_the_heatmap_branch() -> None:
+    torch.manual_seed(0)
+    net = BlazePose()
+    heatmap_stage, regression_stage = stages_for("blazepose", FULL)
+    trained = set_trainable(net, regression_stage)
+    heatmap_params = [p for m in net.heatmap_branch() for p in m.parameters()]
+    assert not any(p.requires_grad for p in heatmap_params)
+    assert all(not m.training for m in net.backbone.modules())  # BN statistics frozen too
+    assert {id(p) for p in trained} == {id(p) for m in net.regression_branch() for p in m.parameters()}
+    before = [p.detach().clone() for p in heatmap_params]
+    optimizer = torch.optim.Adam(trained, lr=1e-3)
+    x, keypoints = torch.randn(2, 3, 64, 64), torch.full((2, 3, 2), 30.0)
+    regression_stage.loss(net, x, keypoints, 2.0).backward()
+    optimizer.step()
+    assert all(torch.equal(a, b) for a, b in zip(before, heatmap_params))
+    assert regression_stage.predict is not heatmap_stage.predict
+
+
+def test_checkpoint_round_trip_in_fp16_keeps_metadata_and_points(tmp_path: Path) -> None:
+    torch.manual_seed(0)
+    net = LightPointNet().eval()
+    meta = CheckpointMeta(detector="lightpointnet", network_class="", input_shape=(3, 256, 256),
+                          data_fingerprint="abc", epochs=7, val_metrics={"err_px_mean.mean3": 1.25})
+    path = save_checkpoint(tmp_path / "w.pt", net, meta, half=True)
+    stored = read_checkpoint(path)
+    assert all(v.dtype == torch.float16 for v in stored["state_dict"].values() if v.is_floating_point())
+    assert checkpoint_meta(stored).network_class == "benchbench.nn.lightpointnet.LightPointNet"
+    other = LightPointNet().eval()
+    loaded = load_into(other, path, (3, 256, 256))
+    assert (loaded.epochs, loaded.data_fingerprint, loaded.storage_dtype) == (7, "abc", "float16")
+    x = torch.randn(1, 3, 256, 256)
+    with torch.inference_mode():
+        assert torch.allclose(net(x), other(x), atol=0.5)
+
+
+@pytest.mark.slow
+def test_quick_training_on_synthetic_stills_lowers_validation_error_and_resumes(tmp_path: Path) -> None:
+    overrides = ["detector=lightpointnet", "profile=quick", f"out={tmp_path}", "augment.entries=[]",
+                 "profile.epochs=4", "profile.milestones=[]", "profile.train_limit=96", "profile.val_limit=32"]
+    best = train(compose_config(overrides + ["profile.epochs=2"]))
+    first = read_checkpoint(tmp_path / "last.pt")["train_state"]
+    assert first["epoch"] == 2
+    # A second call with more epochs resumes from last.pt instead of starting over.
+    train(compose_config(overrides))
+    state = read_checkpoint(tmp_path / "last.pt")["train_state"]
+    history = state["history"]
+    assert [h["epoch"] for h in history] == [1, 2, 3, 4]
+    assert history[:2] == first["history"]
+    errors = [h["val"]["err_px_mean.mean3"] for h in history]
+    print("validation x-error per epoch:", [round(e, 2) for e in errors])
+    assert min(errors[1:]) < errors[0]
+    meta = checkpoint_meta(read_checkpoint(best))
+    assert meta.val_metrics["err_px_mean.mean3"] == min(errors)
+    assert meta.data_fingerprint and meta.train["config"]["profile"]["train_limit"] == 96
