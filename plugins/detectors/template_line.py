@@ -146,15 +146,24 @@ class TemplateLineDetector(Detector):
         edge_angle_tol_deg: float = 25.0
         """Largest angle between a segment and the calibrated rail edge direction."""
         edge_window_px: int = 40
-        """Stills: half side of the square window around an edge's expected place."""
+        """Stills: how far from its expected place an edge's crossing may lie."""
+        edge_window_scale: float = 2.5
+        """Lines are looked for in a window this much larger than the distance a crossing may lie
+        from the expected place: near the wheel an edge may be hidden, so it is taken from further
+        along and extended."""
+        calib_edge_px: float = 8.0
+        """Calibration: the line nearest a labelled rail point within this distance is its edge."""
         refit_px: float = 2.0
         """Edge pixels this close to the chosen segment are refitted to a line."""
         track_wheel_px: int = 16
         """Sequences: the template is searched this far around the previous P_w."""
-        track_edge_px: int = 24
-        """Sequences: half side of an edge's window around its previous place (moved with the wheel)."""
+        track_edge_px: int = 16
+        """Sequences: half width of an edge's window around its previous place (moved with the wheel);
+        a crossing further than this from that place is not taken."""
         min_match_score: float = 0.4
         """Sequences: a weaker match near the previous P_w is searched again in the whole RoI."""
+        coast_lost_edges: bool = True
+        """Where no rail edge line is found, give its expected place instead of NaN."""
         first_frame_labels: bool = True
         """Sequences: a labelled first frame stands for the manual selection of [32]."""
         fit_max_samples: int = 400
@@ -181,11 +190,12 @@ class TemplateLineDetector(Detector):
         return _Views(gray, edges, cv2.Sobel(blurred, cv2.CV_32F, 1, 0, ksize=3), cv2.Sobel(blurred, cv2.CV_32F, 0, 1, ksize=3))
 
     def _segments(self, views: _Views, centre: np.ndarray, half: int) -> np.ndarray:
-        """Hough segments (x0, y0, x1, y1 in RoI pixels) in the square window around a place."""
+        """Hough segments (x0, y0, x1, y1 in RoI pixels) in the square window of half side half·edge_window_scale."""
         c = self.config
         height, width = views.edges.shape
-        x0, y0 = int(max(0, centre[0] - half)), int(max(0, centre[1] - half))
-        x1, y1 = int(min(width, centre[0] + half + 1)), int(min(height, centre[1] + half + 1))
+        side = int(round(half * c.edge_window_scale))
+        x0, y0 = int(max(0, centre[0] - side)), int(max(0, centre[1] - side))
+        x1, y1 = int(min(width, centre[0] + side + 1)), int(min(height, centre[1] + side + 1))
         if x1 - x0 < 3 or y1 - y0 < 3:
             return np.zeros((0, 4))
         found = cv2.HoughLinesP(views.edges[y0:y1, x0:x1], 1, np.pi / 180, c.hough_threshold,
@@ -237,6 +247,8 @@ class TemplateLineDetector(Detector):
             if crossing is None:
                 continue
             distance = float(np.hypot(*(crossing - expected)))
+            if distance > half:
+                continue
             if best is None or distance < best[0]:
                 best = (distance, segment)
         if best is None:
@@ -245,22 +257,26 @@ class TemplateLineDetector(Detector):
         crossing = intersect(point, direction, expected, ref.cross)
         return crossing if crossing is not None else np.full(2, np.nan)
 
-    def _edge_direction(self, views: _Views, point: np.ndarray, cross: np.ndarray) -> np.ndarray:
-        """Direction of the edge segment passing through a labelled point (NaN if none does)."""
+    def _labelled_edge(self, views: _Views, point: np.ndarray, cross: np.ndarray) -> tuple[np.ndarray, float]:
+        """Direction and brightness step of the edge segment nearest a labelled point.
+
+        The label need not lie on a visible outline (the field-side point is hidden behind the
+        rail head from a gauge-side camera): the nearest line within `calib_edge_px` stands for it,
+        and the bias takes up the offset. Without one: NaN direction and the step at the point.
+        """
         best: tuple[float, np.ndarray] | None = None
-        for segment in self._segments(views, point, self.config.edge_window_px // 2):
+        for segment in self._segments(views, point, self.config.calib_edge_px):
             d = unit(segment[2:] - segment[:2])
             rel = point - segment[:2]
             distance = abs(rel[0] * d[1] - rel[1] * d[0])
-            if distance < 3.0 and abs(d @ cross) < 0.95 and (best is None or distance < best[0]):
-                best = (distance, d)
-        return best[1] if best else np.full(2, np.nan)
-
-    def _step_at(self, views: _Views, point: np.ndarray, cross: np.ndarray) -> float:
-        """Sign of the brightness gradient along `cross` around a labelled point."""
-        x, y = int(round(point[0])), int(round(point[1]))
-        gx, gy = views.gx[max(0, y - 2) : y + 3, max(0, x - 2) : x + 3], views.gy[max(0, y - 2) : y + 3, max(0, x - 2) : x + 3]
-        return float(np.sign((gx * cross[0] + gy * cross[1]).mean())) if gx.size else 0.0
+            if distance <= self.config.calib_edge_px and abs(d @ cross) < 0.95 and (best is None or distance < best[0]):
+                best = (distance, segment)
+        if best is None:
+            x, y = int(round(point[0])), int(round(point[1]))
+            patch = (slice(max(0, y - 2), y + 3), slice(max(0, x - 2), x + 3))
+            step = float(np.sign((views.gx[patch] * cross[0] + views.gy[patch] * cross[1]).mean()))
+            return np.full(2, np.nan), step
+        return unit(best[1][2:] - best[1][:2]), self._step(views, best[1], cross)
 
     # --- calibration ---------------------------------------------------------------------
 
@@ -286,9 +302,9 @@ class TemplateLineDetector(Detector):
         cross = cross if np.nansum([c @ cross for c in crosses]) >= 0 else -cross
         steps, edge_dirs = [], []
         for k in (1, 2):
-            signs = [self._step_at(v, p[k], cross) for v, p in zip(views, points)]
-            steps.append(1.0 if np.sum(signs) >= 0 else -1.0)
-            edge_dirs.append(mean_direction([self._edge_direction(v, p[k], cross) for v, p in zip(views, points)]))
+            found = [self._labelled_edge(v, p[k], cross) for v, p in zip(views, points)]
+            steps.append(1.0 if np.sum([f[1] for f in found]) >= 0 else -1.0)
+            edge_dirs.append(mean_direction([f[0] for f in found]))
         return _Reference(
             template=self._template_from(crops, views),
             offsets=np.median(points[:, 1:] - points[:, :1], axis=0),
@@ -337,6 +353,9 @@ class TemplateLineDetector(Detector):
             # One frame gives a noisy brightness step; the stills' vote is sturdier where there is one.
             reference.steps = self.still.steps
             reference.edge_dirs = np.where(np.isfinite(reference.edge_dirs), reference.edge_dirs, self.still.edge_dirs)
+        # The offset between the labels and the lines found on the first frame stays with the sequence.
+        found = self._detect(self._views(first.image), reference, start)
+        reference.bias = np.where(np.isfinite(found), found - start, 0.0)
         self.sequence = reference
         self.previous = start
 
@@ -386,7 +405,10 @@ class TemplateLineDetector(Detector):
                 half = c.track_edge_px
             else:
                 expected, half = wheel + ref.offsets[k], c.edge_window_px
-            points[k + 1] = self._edge_point(views, expected, half, ref, k)
+            found = self._edge_point(views, expected, half, ref, k)
+            # A line lost for a frame (clutter, a switch rail) is coasted at its expected place, as
+            # a line tracker would; a still without its line gets its expected place as a guess.
+            points[k + 1] = found if np.isfinite(found).all() or not c.coast_lost_edges else expected
         return points - ref.bias
 
     def predict(self, images: np.ndarray) -> np.ndarray:
