@@ -56,34 +56,46 @@ class SubPixelConvTranspose(nn.Module):
             weight = weight * scale[None, :, None, None]
             bias = (bias - norm.running_mean) * scale + norm.bias.detach()
         (kh, kw), (sh, sw), (ph, pw) = layer.kernel_size, layer.stride, layer.padding
+        if sh != sw:
+            raise ValueError(f"{layer}: depth-to-space needs the same stride along both axes")
         rows, cols = phase_geometry(kh, sh, ph), phase_geometry(kw, sw, pw)
+        taps = (kh // sh, kw // sw)
         self.stride = (sh, sw)
         self.relu = relu
-        self.pad = (max(0, -min(start for _, start in cols)), max(0, max(start for _, start in cols) + kw // sw - 1),
-                    max(0, -min(start for _, start in rows)), max(0, max(start for _, start in rows) + kh // sh - 1))
-        self.windows: list[tuple[int, int]] = []
+        self.pads: list[tuple[int, int, int, int]] = []
         self.phases = nn.ModuleList()
         for taps_r, start_r in rows:
             for taps_c, start_c in cols:
-                conv = nn.Conv2d(weight.shape[0], weight.shape[1], (kh // sh, kw // sw))
+                conv = nn.Conv2d(weight.shape[0], weight.shape[1], taps)
                 kernel = weight[:, :, taps_r][:, :, :, taps_c]
                 conv.weight.data = kernel.permute(1, 0, 2, 3).contiguous()
                 conv.bias.data = bias.clone()
                 self.phases.append(conv)
-                self.windows.append((start_r + self.pad[2], start_c + self.pad[0]))
+                # the window of output m starts at input m + start: pad (or crop, if negative) so that a
+                # valid convolution gives exactly one output per input position
+                self.pads.append((-start_c, start_c + taps[1] - 1, -start_r, start_r + taps[0] - 1))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        n, _, h, w = x.shape
-        padded = nn.functional.pad(x, self.pad)
         outputs = []
-        for conv, (row, col) in zip(self.phases, self.windows):
-            window = padded[:, :, row : row + h + conv.kernel_size[0] - 1, col : col + w + conv.kernel_size[1] - 1]
-            out = conv(window)
+        for conv, pad in zip(self.phases, self.pads):
+            # a constant Pad before a Conv is fused into the Conv's own padding by ONNX Runtime
+            out = conv(nn.functional.pad(x, pad))
             outputs.append(torch.relu(out) if self.relu else out)
-        sh, sw = self.stride
-        stacked = torch.stack(outputs, dim=1)  # N × (sh·sw) × C × H × W, phases row-major
-        c = stacked.shape[2]
-        return stacked.reshape(n, sh, sw, c, h, w).permute(0, 3, 4, 1, 5, 2).reshape(n, c, h * sh, w * sw)
+        return DepthToSpaceDCR.apply(torch.cat(outputs, dim=1), self.stride[0])
+
+
+class DepthToSpaceDCR(torch.autograd.Function):
+    """Channels (a·s + b)·C + c to pixel (s·h + a, s·w + b) of channel c: ONNX DepthToSpace in DCR mode."""
+
+    @staticmethod
+    def forward(ctx: object, x: torch.Tensor, block: int) -> torch.Tensor:
+        n, channels, h, w = x.shape
+        c = channels // (block * block)
+        return x.reshape(n, block, block, c, h, w).permute(0, 3, 4, 1, 5, 2).reshape(n, c, h * block, w * block)
+
+    @staticmethod
+    def symbolic(g: object, x: object, block: int) -> object:
+        return g.op("DepthToSpace", x, blocksize_i=block, mode_s="DCR")
 
 
 def rewrite_transposed_convs(network: nn.Module) -> nn.Module:
