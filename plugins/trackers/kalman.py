@@ -1,12 +1,11 @@
 """The `kalman` tracker: constant-velocity Kalman filters on the points, with the rules of Tab. 3 as gates.
 
 The rule engine passes small jitter through untouched (the paper's Fig. 11). Here each frame's
-detection updates independent constant-velocity Kalman filters on six channels chosen so that
-the displacement has a filter of its own and what is rigid is estimated as rigid: the wheel point
-relative to the rail-head centre (D = that + width/2), the rail-head centre (x_r1 + x_r2)/2, the
-rail-head width x_r2 − x_r1 (nearly constant: small process noise, so D gains from it) and the
-three y coordinates. (The first two channels share the centre's measurement noise; filtering
-them independently ignores that correlation, which costs a little optimality, not correctness.)
+detection updates independent constant-velocity Kalman filters on six channels: the displacement
+D = x_w − x_r1 itself (so its estimate depends on P_w and P_r1 only, as the raw D does: errors of
+P_r2 cannot leak into it), the rail-head centre (x_r1 + x_r2)/2 and width x_r2 − x_r1 (nearly
+constant: small process noise), and the three y coordinates. The output points are rebuilt from
+them: x_r1 = centre − width/2, x_r2 = x_r1 + width, x_w = x_r1 + D.
 
 Gates: a detection that breaks a rule at TH0 is not used (the frame is "inherited": its points
 are the filter's prediction with the velocity faded, by default the last estimate held), one
@@ -43,7 +42,7 @@ from benchbench.metrics.plausibility import (
 GATE = "gate"
 """Fired-rule name of a detection rejected by the innovation gate."""
 LATERAL_CHANNELS = (0, 1, 2)
-"""Channels the innovation gate watches: wheel relative to rail, rail-head centre, width."""
+"""Channels the innovation gate watches: displacement, rail-head centre, width."""
 
 
 class ConstantVelocity:
@@ -81,16 +80,15 @@ class ConstantVelocity:
 
 
 def to_channels(points: list[list[float]]) -> tuple[float, ...]:
-    """Wheel relative to the rail-head centre, rail-head centre, width, y_w, y_r1, y_r2 of a point list."""
+    """Displacement x_w − x_r1, rail-head centre, width, y_w, y_r1, y_r2 of a point list (px)."""
     (xw, yw), (x1, y1), (x2, y2) = points
-    centre = 0.5 * (x1 + x2)
-    return (xw - centre, centre, x2 - x1, yw, y1, y2)
+    return (xw - x1, 0.5 * (x1 + x2), x2 - x1, yw, y1, y2)
 
 
 def from_channels(c: tuple[float, ...]) -> list[list[float]]:
     """The point list of channel values (inverse of to_channels)."""
-    half = 0.5 * c[2]
-    return [[c[1] + c[0], c[3]], [c[1] - half, c[4]], [c[1] + half, c[5]]]
+    x1 = c[1] - 0.5 * c[2]
+    return [[x1 + c[0], c[3]], [x1, c[4]], [x1 + c[2], c[5]]]
 
 
 def track_step(points: list[list[float]], check: RuleCheck) -> TrackStep:
@@ -108,7 +106,7 @@ class KalmanTracker(Tracker):
         meas_sigma_mm: float = 0.8
         """Standard deviation of one point coordinate's detection jitter."""
         displacement_accel_sigma_mm_s2: float = 400.0
-        """Acceleration noise of the wheel relative to the rail (the measured displacement)."""
+        """Acceleration noise of the displacement D (hunting, drift, at up to 3 Hz)."""
         rail_accel_sigma_mm_s2: float = 400.0
         """Acceleration noise of the rail-head centre in the image (the camera's motion over the rail)."""
         width_accel_sigma_mm_s2: float = 20.0
@@ -147,8 +145,8 @@ class KalmanTracker(Tracker):
         )
         px2 = 1.0 / (calibration.mm_per_px * calibration.mm_per_px)
         r = cfg.meas_sigma_mm * cfg.meas_sigma_mm * px2
-        # Measurement variance per channel: centre = mean of two points, width = difference of two.
-        self.meas_var = (1.5 * r, 0.5 * r, 2.0 * r, r, r, r)
+        # Measurement variance per channel: D and width are differences of two points, centre a mean.
+        self.meas_var = (2.0 * r, 0.5 * r, 2.0 * r, r, r, r)
         self.accel_var = tuple(
             s * s * px2
             for s in (cfg.displacement_accel_sigma_mm_s2, cfg.rail_accel_sigma_mm_s2, cfg.width_accel_sigma_mm_s2)
