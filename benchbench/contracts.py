@@ -120,7 +120,14 @@ class Detector(Plugin):
     """predict(images N×H×W×3 uint8 RGB) -> N×3×2 float32 points in pixels of those images."""
 
     def fit(self, samples: Sequence[Sample]) -> None:
-        """Take what the detector needs from labelled training samples (default: nothing)."""
+        """Take what the detector needs from labelled training samples (default: nothing).
+
+        The runner calls it with the dataset's `fit_split` split where the detector class sets
+        `fit_split` (e.g. "train") and the dataset has splits.
+        """
+
+    def begin_sequence(self, samples: Sequence[Sample]) -> None:
+        """Calibrate on the first (RoI-cropped) frames of a sequence before its frames are predicted (default: nothing)."""
 
     def predict(self, images: np.ndarray) -> np.ndarray:
         raise NotImplementedError

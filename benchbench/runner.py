@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 import time
 import traceback
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
@@ -19,6 +20,7 @@ from benchbench.config import build_plugin
 from benchbench.contracts import (
     Backend,
     BackendUnavailable,
+    Box,
     Calibration,
     Corruption,
     Dataset,
@@ -27,6 +29,7 @@ from benchbench.contracts import (
     RoiLocator,
     Sample,
     Tracker,
+    TrackStep,
 )
 from benchbench.frames import frame_points, full_frame_columns, points_to_columns
 from benchbench.keypoints import crop_offset
@@ -101,7 +104,8 @@ def run(cfg: DictConfig, run_dir: Path) -> dict[str, Any]:
 def evaluate(stages: Stages, cfg: DictConfig, run_dir: Path) -> tuple[dict[str, float], dict[str, float], pd.DataFrame]:
     """Push every sample through the stages; metrics, timings and the per-frame table."""
     fit_split = getattr(stages.detector, "fit_split", None)
-    if fit_split:
+    # Datasets of sequences have no splits: a detector then calibrates in begin_sequence only.
+    if fit_split and "split" in cfg.dataset:
         train_cfg = OmegaConf.merge(cfg.dataset, {"split": fit_split})
         stages.detector.fit(list(build_plugin("dataset", train_cfg)))
     loop = Loop(
@@ -114,8 +118,7 @@ def evaluate(stages: Stages, cfg: DictConfig, run_dir: Path) -> tuple[dict[str, 
     samples = itertools.islice(iter(stages.dataset), cfg.limit) if cfg.limit else iter(stages.dataset)
     total = min(len(stages.dataset), cfg.limit) if cfg.limit else len(stages.dataset)
     rows: list[dict[str, Any]] = []
-    # Reading counts towards the pipeline's time, corrupting does not: it stands for the world.
-    corrupted = corrupt_all(loop.clock.timed(samples), stages.corruption, cfg.corruption.severity, cfg.seed)
+    corrupted = corrupt_all(samples, stages.corruption, cfg.corruption.severity, cfg.seed, loop.clock)
     with tqdm(total=total, desc="frames", unit="frame", leave=False) as bar:
         for group in group_by_sequence(corrupted):
             rows.extend(loop.run_group(group))
@@ -142,11 +145,14 @@ def make_predict(detector: Detector, backend: Backend) -> Callable[[np.ndarray],
     return lambda images: np.asarray(predictor(detector.preprocess(images)), dtype=np.float32)
 
 
-def corrupt_all(samples: Iterable[Sample], corruption: Corruption, severity: int, seed: int) -> Iterator[Sample]:
+def corrupt_all(
+    samples: Iterable[Sample], corruption: Corruption, severity: int, seed: int, clock: PipelineClock
+) -> Iterator[Sample]:
     """Each sample with the corruption applied, its rng derived from the run seed and its index."""
     for index, sample in enumerate(samples):
         rng = np.random.default_rng([seed, index])
-        image, keypoints = corruption(sample.image, severity, rng, sample.keypoints)
+        with clock.excluded():
+            image, keypoints = corruption(sample.image, severity, rng, sample.keypoints)
         yield Sample(image=image, keypoints=keypoints, meta=sample.meta)
 
 
@@ -157,32 +163,38 @@ def group_by_sequence(samples: Iterable[Sample]) -> Iterator[list[Sample] | Iter
         yield group
 
 
-_END = object()
-
-
 class PipelineClock:
-    """Adds up the time spent in the pipeline proper (reading, cropping, detecting, tracking)."""
+    """Adds up the time spent in the pipeline proper (reading, cropping, detecting, tracking).
+
+    Re-entrant: only the outermost `with clock:` counts; work inside `clock.excluded()` (the
+    corruptions, which stand for the world rather than the pipeline) is taken out again.
+    """
 
     def __init__(self) -> None:
         self.seconds = 0.0
+        self._depth = 0
         self._start = 0.0
 
     def __enter__(self) -> "PipelineClock":
-        self._start = time.perf_counter()
+        if self._depth == 0:
+            self._start = time.perf_counter()
+        self._depth += 1
         return self
 
     def __exit__(self, *exc: object) -> None:
-        self.seconds += time.perf_counter() - self._start
+        self._depth -= 1
+        if self._depth == 0:
+            self.seconds += time.perf_counter() - self._start
 
-    def timed(self, items: Iterable[Any]) -> Iterator[Any]:
-        """Iterate, counting the time spent producing each item."""
-        iterator = iter(items)
-        while True:
-            with self:
-                item = next(iterator, _END)
-            if item is _END:
-                return
-            yield item
+    @contextmanager
+    def excluded(self) -> Iterator[None]:
+        """Time spent in this block does not count, even inside a counted block."""
+        start = time.perf_counter()
+        try:
+            yield
+        finally:
+            if self._depth > 0:
+                self.seconds -= time.perf_counter() - start
 
 
 @dataclass
@@ -200,20 +212,31 @@ class Loop:
         """Calibrate the RoI and reset the tracker on a group's first frames, then detect and track it."""
         stages = self.stages
         frames = iter(group)
-        head = list(itertools.islice(frames, max(1, int(getattr(stages.roi.config, "calibration_frames", 1)))))
+        with self.clock:
+            head = list(itertools.islice(frames, max(1, int(getattr(stages.roi.config, "calibration_frames", 1)))))
         first = head[0]
         stages.tracker.reset(Calibration(mm_per_px=first.meta.mm_per_px, fps=first.meta.fps or 30.0))
         needs_crop = self.detector_size is not None and first.image.shape[:2] != tuple(self.detector_size)[::-1]
-        if needs_crop:
-            with self.clock:
+
+        def crop(sample: Sample) -> tuple[Sample, Box | None]:
+            return crop_sample(sample, stages.roi) if needs_crop else (sample, None)
+
+        with self.clock:
+            if needs_crop:
                 stages.roi.calibrate(head)
+            head_crops = [crop(s) for s in head]
+            if first.meta.sequence is not None:
+                stages.detector.begin_sequence([c for c, _ in head_crops])
         rows: list[dict[str, Any]] = []
         kept: list[np.ndarray] = []
         keep = self.video_dir is not None and first.meta.sequence is not None
-        stream = itertools.chain(head, frames)
-        while batch := list(itertools.islice(stream, self.batch_size)):
+        stream = itertools.chain(head_crops, (crop(s) for s in frames))
+        while True:
             with self.clock:
-                crops, boxes = zip(*(crop_sample(s, stages.roi) if needs_crop else (s, None) for s in batch))
+                batch = list(itertools.islice(stream, self.batch_size))
+                if not batch:
+                    break
+                crops, boxes = zip(*batch)
                 raw = self.predict(np.stack([c.image for c in crops]))
                 steps = [stages.tracker.update(points, c.meta.time_s) for points, c in zip(raw, crops)]
             rows.extend(frame_row(c, box, r, st) for c, box, r, st in zip(crops, boxes, raw, steps))
@@ -233,7 +256,7 @@ class Loop:
                                    fps=first.meta.fps or 30.0, mm_per_px=first.meta.mm_per_px)
 
 
-def crop_sample(sample: Sample, roi: RoiLocator) -> tuple[Sample, tuple[int, int, int, int]]:
+def crop_sample(sample: Sample, roi: RoiLocator) -> tuple[Sample, Box]:
     """The RoI crop of a full-frame sample, its keypoints in crop pixels, and the box used."""
     x, y, w, h = (int(v) for v in roi.box(sample))
     height, width = sample.image.shape[:2]
@@ -243,7 +266,7 @@ def crop_sample(sample: Sample, roi: RoiLocator) -> tuple[Sample, tuple[int, int
     return Sample(image=np.ascontiguousarray(sample.image[y : y + h, x : x + w]), keypoints=keypoints, meta=sample.meta), (x, y, w, h)
 
 
-def frame_row(sample: Sample, box: tuple[int, int, int, int] | None, raw: np.ndarray, step: Any) -> dict[str, Any]:
+def frame_row(sample: Sample, box: Box | None, raw: np.ndarray, step: TrackStep) -> dict[str, Any]:
     """One row of the predictions table."""
     meta = sample.meta
     row: dict[str, Any] = {
