@@ -11,7 +11,7 @@ COMMANDS: dict[str, str] = {
     "report": "benchbench.report",
     "train": "benchbench.train",
     "data": "benchbench.data",
-    "corruptions": "benchbench.corruptions_grid",
+    "corruptions": "benchbench.corruptions",
     "plots": "benchbench.plots",
 }
 
