@@ -77,11 +77,30 @@ class SubPixelConvTranspose(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         outputs = []
+        exporting = torch.onnx.is_in_onnx_export()
         for conv, pad in zip(self.phases, self.pads):
-            # a constant Pad before a Conv is fused into the Conv's own padding by ONNX Runtime
-            out = conv(nn.functional.pad(x, pad))
+            # eager calls the conv module (so hooks, e.g. the MAC counter, see it); export emits one padded Conv
+            out = PaddedConv.apply(x, conv.weight, conv.bias, pad) if exporting else conv(nn.functional.pad(x, pad))
             outputs.append(torch.relu(out) if self.relu else out)
         return DepthToSpaceDCR.apply(torch.cat(outputs, dim=1), self.stride[0])
+
+
+class PaddedConv(torch.autograd.Function):
+    """A stride-1 convolution after padding (left, right, top, bottom), exported as one ONNX Conv with
+    those (asymmetric) pads where none is negative, so that no Pad node sits between quantised convs."""
+
+    @staticmethod
+    def forward(ctx: object, x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor,
+                pad: tuple[int, int, int, int]) -> torch.Tensor:
+        return nn.functional.conv2d(nn.functional.pad(x, pad), weight, bias)
+
+    @staticmethod
+    def symbolic(g: object, x: object, weight: object, bias: object, pad: tuple[int, int, int, int]) -> object:
+        left, right, top, bottom = pad
+        if min(pad) < 0:
+            return g.op("Conv", g.op("Pad", x, g.op("Constant", value_t=torch.tensor([0, 0, top, left, 0, 0, bottom, right]))),
+                        weight, bias)
+        return g.op("Conv", x, weight, bias, pads_i=[top, left, bottom, right])
 
 
 class DepthToSpaceDCR(torch.autograd.Function):
