@@ -49,10 +49,11 @@ def test_backends_are_registered_plugins() -> None:
 
 
 ORT_VARIANTS: tuple[dict[str, object], ...] = (
-    {"graph_optimization": "disable"},
-    {"graph_optimization": "basic"},
-    {"graph_optimization": "all"},
-    {"deconv_as_conv": True},
+    {"deconv_as_conv": False, "graph_optimization": "disable"},
+    {"deconv_as_conv": False, "graph_optimization": "basic"},
+    {"deconv_as_conv": False, "graph_optimization": "all"},
+    {"deconv_as_conv": True, "graph_optimization": "basic"},
+    {"deconv_as_conv": True, "graph_optimization": "all"},
 )
 
 
@@ -159,7 +160,7 @@ def test_onnxruntime_int8_is_quantised_calibrated_and_cached(quant_format: str, 
 def test_onnxruntime_int8_of_the_rewritten_decoder_is_integer_throughout(labelme_root: Path) -> None:
     detector = tiny_detector(seed=14)
     calibration = {"dataset": {"name": "labelme", "root": str(labelme_root), "split": "train"}, "images": 2}
-    predict = backend("onnxruntime", precision="int8", deconv_as_conv=True,
+    predict = backend("onnxruntime", precision="int8",
                       int8={"format": "qoperator", "calibration": calibration}).prepare(detector)
     ops = [node.op_type for node in onnx.load(str(predict.model)).graph.node]
     assert "ConvTranspose" not in ops
@@ -170,7 +171,7 @@ def test_onnxruntime_int8_of_the_rewritten_decoder_is_integer_throughout(labelme
 def test_onnxruntime_int8_can_leave_transposed_convs_in_float(labelme_root: Path) -> None:
     detector = tiny_detector(seed=6)
     calibration = {"dataset": {"name": "labelme", "root": str(labelme_root), "split": "train"}, "images": 2}
-    predict = backend("onnxruntime", precision="int8",
+    predict = backend("onnxruntime", precision="int8", deconv_as_conv=False,
                       int8={"ops": ["Conv"], "calibration": calibration}).prepare(detector)
     graph = onnx.load(str(predict.model)).graph
     producers = {out: node for node in graph.node for out in node.output}

@@ -129,10 +129,10 @@ class OnnxRuntimeBackend(Backend):
         """disable, basic, extended or all (all adds the NCHWc layout transforms of the CPU provider)."""
         spinning: bool = True
         """Let idle worker threads spin for the next call (lower latency, busier cores)."""
-        deconv_as_conv: bool = False
+        deconv_as_conv: bool = True
         """Export transposed convs as phase convs + depth-to-space (benchbench.deconv), batch norm and ReLU
-        folded in: the same arithmetic, and int8 then covers the decoder (the CPU provider has no int8
-        transposed conv)."""
+        folded in: the same function and true MACs, faster in fp32, and int8 then covers the decoder
+        (the CPU provider has no int8 transposed conv). False exports the network as it is."""
         opset: int = DEFAULT_OPSET
         int8: Int8Config = field(default_factory=Int8Config)
 

@@ -34,12 +34,12 @@ BACKENDS: dict[str, dict[str, object]] = {
     "pytorch fp32": {"name": "pytorch"},
     "pytorch fp32 channels_last": {"name": "pytorch", "channels_last": True},
     "pytorch bf16 channels_last": {"name": "pytorch", "precision": "bf16", "channels_last": True},
+    "onnxruntime fp32 as exported": {"name": "onnxruntime", "threads": 2, "deconv_as_conv": False},
     "onnxruntime fp32": {"name": "onnxruntime", "threads": 2},
-    "onnxruntime fp32 deconv_as_conv": {"name": "onnxruntime", "threads": 2, "deconv_as_conv": True},
-    "onnxruntime int8 deconv_as_conv": {"name": "onnxruntime", "threads": 2, "deconv_as_conv": True,
-                                        "precision": "int8"},
+    "onnxruntime int8": {"name": "onnxruntime", "threads": 2, "precision": "int8"},
 }
-"""The variants measured; thread counts as the machine has cores (2)."""
+"""The variants measured (onnxruntime's default exports transposed convs as phase convs, deconv_as_conv);
+thread counts as the machine has cores (2)."""
 
 MEDIAN_S: dict[str, float] = {}
 """Median seconds per call of each benchmark of this run, for the ratios at the end."""
