@@ -10,6 +10,8 @@ defaults:
   - backend: pytorch
   - tracker: rule_engine
   - _self_
+  # presets in conf/experiment/ (fig9, fig13, tab4, tab5): python -m benchbench -m experiment=fig9
+  - experiment: null
 
 seed: 0
 force: false
