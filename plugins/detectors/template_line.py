@@ -161,7 +161,9 @@ class TemplateLineDetector(Detector):
         """Sequences: half width of an edge's window around its previous place (moved with the wheel);
         a crossing further than this from that place is not taken."""
         min_match_score: float = 0.4
-        """Sequences: a weaker match near the previous P_w is searched again in the whole RoI."""
+        """Sequences: a weaker match near the previous P_w is searched again within max_drift_px of the first frame's."""
+        max_drift_px: int = 40
+        """Sequences: no point is looked for further than this from its place on the first frame."""
         coast_lost_edges: bool = True
         """Where no rail edge line is found, give its expected place instead of NaN."""
         first_frame_labels: bool = True
@@ -174,6 +176,7 @@ class TemplateLineDetector(Detector):
         self.still: _Reference | None = None
         self.sequence: _Reference | None = None
         self.previous: np.ndarray | None = None
+        self.origin: np.ndarray | None = None
 
     # --- image views -------------------------------------------------------------------------
 
@@ -354,10 +357,11 @@ class TemplateLineDetector(Detector):
             reference.steps = self.still.steps
             reference.edge_dirs = np.where(np.isfinite(reference.edge_dirs), reference.edge_dirs, self.still.edge_dirs)
         # The offset between the labels and the lines found on the first frame stays with the sequence.
-        found = self._detect(self._views(first.image), reference, start)
+        found = self._detect(self._views(first.image), reference, start, start)
         reference.bias = np.where(np.isfinite(found), found - start, 0.0)
         self.sequence = reference
         self.previous = start
+        self.origin = start + reference.bias
 
     # --- detection -------------------------------------------------------------------------
 
@@ -382,17 +386,31 @@ class TemplateLineDetector(Detector):
         dv = parabola_peak(scores[v - 1, u], scores[v, u], scores[v + 1, u]) if 0 < v < scores.shape[0] - 1 else 0.0
         return np.array([x0 + u + du, y0 + v + dv]) + self._anchor(), float(best)
 
-    def _detect(self, views: _Views, ref: _Reference, previous: np.ndarray | None) -> np.ndarray:
-        """The three points in one RoI, near `previous` (bias-corrected points of the last frame) where given."""
+    def _window(self, centre: np.ndarray, half: int) -> tuple[int, int, int, int]:
+        """The search window (x0, y0, x1, y1) of template positions whose P_w lies within `half` of a place."""
+        x0, y0 = (centre - self._anchor() - half).astype(int)
+        side = self.config.template_size + 2 * half + 1
+        return (int(x0), int(y0), int(x0) + side, int(y0) + side)
+
+    def _near(self, place: np.ndarray, origin: np.ndarray | None) -> np.ndarray:
+        """A place kept within max_drift_px of the sequence's first-frame place, so a track cannot run away."""
+        if origin is None:
+            return place
+        drift = self.config.max_drift_px
+        return origin + np.clip(place - origin, -drift, drift)
+
+    def _detect(self, views: _Views, ref: _Reference, previous: np.ndarray | None,
+                origin: np.ndarray | None = None) -> np.ndarray:
+        """The three points in one RoI: near `previous` (last frame's output) where given, never further
+        than max_drift_px from `origin` (first frame's points); else by a search of the whole RoI."""
         c = self.config
         points = np.full((3, 2), np.nan)
         tracking = previous is not None and np.isfinite(previous[0]).all()
         if tracking:
-            x0, y0 = previous[0] + ref.bias[0] - self._anchor() - c.track_wheel_px
-            side = c.template_size + 2 * c.track_wheel_px + 1
-            wheel, score = self._match(views.gray, ref.template, (int(x0), int(y0), int(x0) + side, int(y0) + side))
+            wheel, score = self._match(views.gray, ref.template, self._window(self._near(previous[0] + ref.bias[0], None if origin is None else origin[0]), c.track_wheel_px))
             if score < c.min_match_score:
-                wheel, score = self._match(views.gray, ref.template, None)
+                wide = origin[0] if origin is not None else previous[0] + ref.bias[0]
+                wheel, score = self._match(views.gray, ref.template, self._window(wide, c.max_drift_px))
         else:
             wheel, score = self._match(views.gray, ref.template, None)
         if not np.isfinite(wheel).all():
@@ -400,8 +418,8 @@ class TemplateLineDetector(Detector):
         points[0] = wheel
         for k in (0, 1):
             if tracking and np.isfinite(previous[k + 1]).all():
-                # The rail moves with the wheel in the image, but for the lateral play between them.
-                expected = previous[k + 1] + ref.bias[k + 1] + (wheel - (previous[0] + ref.bias[0]))
+                # A rail line is followed from its own last place: a wheel mismatch must not drag it.
+                expected = self._near(previous[k + 1] + ref.bias[k + 1], None if origin is None else origin[k + 1])
                 half = c.track_edge_px
             else:
                 expected, half = wheel + ref.offsets[k], c.edge_window_px
@@ -418,7 +436,9 @@ class TemplateLineDetector(Detector):
             raise RuntimeError("template_line: call fit() (stills) or begin_sequence() (sequences) before predict()")
         out = np.empty((len(images), 3, 2), dtype=np.float32)
         for i, image in enumerate(images):
-            points = self._detect(self._views(image), reference, self.previous if self.sequence else None)
+            tracking = self.sequence is not None
+            points = self._detect(self._views(image), reference, self.previous if tracking else None,
+                                  self.origin if tracking else None)
             if self.sequence is not None:
                 # A lost point keeps its last place so the next frame still has somewhere to look.
                 self.previous = np.where(np.isfinite(points), points, self.previous)
