@@ -155,9 +155,12 @@ class TemplateLineDetector(Detector):
         """Calibration: the line nearest a labelled rail point within this distance is its edge."""
         refit_px: float = 2.0
         """Edge pixels this close to the chosen segment are refitted to a line."""
-        track_wheel_px: int = 16
-        """Sequences: the template is searched this far around the previous P_w."""
-        track_edge_px: int = 16
+        track_wheel_px: int = 12
+        """Sequences: the template is searched this far sideways around the previous P_w."""
+        track_wheel_dy_px: int = 6
+        """Sequences: and this far up and down: the wheel only bounces in the camera of the bogie frame,
+        and the flange, a dark band, would otherwise slide down onto dark things passing under it."""
+        track_edge_px: int = 8
         """Sequences: half width of an edge's window around its previous place (moved with the wheel);
         a crossing further than this from that place is not taken."""
         min_match_score: float = 0.4
@@ -386,11 +389,11 @@ class TemplateLineDetector(Detector):
         dv = parabola_peak(scores[v - 1, u], scores[v, u], scores[v + 1, u]) if 0 < v < scores.shape[0] - 1 else 0.0
         return np.array([x0 + u + du, y0 + v + dv]) + self._anchor(), float(best)
 
-    def _window(self, centre: np.ndarray, half: int) -> tuple[int, int, int, int]:
-        """The search window (x0, y0, x1, y1) of template positions whose P_w lies within `half` of a place."""
-        x0, y0 = (centre - self._anchor() - half).astype(int)
-        side = self.config.template_size + 2 * half + 1
-        return (int(x0), int(y0), int(x0) + side, int(y0) + side)
+    def _window(self, centre: np.ndarray, half_x: int, half_y: int) -> tuple[int, int, int, int]:
+        """The search window (x0, y0, x1, y1) of template positions whose P_w lies within (half_x, half_y) of a place."""
+        x0, y0 = (centre - self._anchor() - np.array([half_x, half_y])).astype(int)
+        t = self.config.template_size
+        return (int(x0), int(y0), int(x0) + t + 2 * half_x + 1, int(y0) + t + 2 * half_y + 1)
 
     def _near(self, place: np.ndarray, origin: np.ndarray | None) -> np.ndarray:
         """A place kept within max_drift_px of the sequence's first-frame place, so a track cannot run away."""
@@ -407,10 +410,11 @@ class TemplateLineDetector(Detector):
         points = np.full((3, 2), np.nan)
         tracking = previous is not None and np.isfinite(previous[0]).all()
         if tracking:
-            wheel, score = self._match(views.gray, ref.template, self._window(self._near(previous[0] + ref.bias[0], None if origin is None else origin[0]), c.track_wheel_px))
+            wheel, score = self._match(views.gray, ref.template, self._window(self._near(previous[0] + ref.bias[0], None if origin is None else origin[0]),
+                                             c.track_wheel_px, c.track_wheel_dy_px))
             if score < c.min_match_score:
                 wide = origin[0] if origin is not None else previous[0] + ref.bias[0]
-                wheel, score = self._match(views.gray, ref.template, self._window(wide, c.max_drift_px))
+                wheel, score = self._match(views.gray, ref.template, self._window(wide, c.max_drift_px, c.track_wheel_dy_px))
         else:
             wheel, score = self._match(views.gray, ref.template, None)
         if not np.isfinite(wheel).all():
