@@ -26,10 +26,22 @@ def _column(frame: pd.DataFrame, name: str) -> pd.Series:
 
 
 def backend_variant(frame: pd.DataFrame) -> pd.Series:
-    """'pytorch fp32', 'pytorch bf16 channels_last', 'onnxruntime int8', ... per record."""
+    """'pytorch fp32', 'pytorch bf16 channels_last', 'onnxruntime int8 int8.method=percentile', ... per record.
+
+    Backend options that differ between records of one backend and precision are named in the
+    label, so that runs of different settings are never averaged together.
+    """
     precision = _column(frame, "cfg.backend.precision").fillna("").astype(str)
     nhwc = _column(frame, "cfg.backend.channels_last").map(lambda v: " channels_last" if v is True else "")
-    return (frame["backend"].astype(str) + " " + precision).str.strip() + nhwc
+    base = (frame["backend"].astype(str) + " " + precision).str.strip() + nhwc
+    fixed = {"cfg.backend.name", "cfg.backend.precision", "cfg.backend.channels_last"}
+    options = [c for c in frame.columns if c.startswith("cfg.backend.") and c not in fixed]
+    labels = base.copy()
+    for _, rows in frame.groupby(base, sort=False):
+        varying = [c for c in options if rows[c].astype(object).map(repr).nunique() > 1]
+        for index in rows.index:
+            labels[index] += "".join(f" {c.removeprefix('cfg.backend.')}={rows.at[index, c]}" for c in varying)
+    return labels
 
 
 def fps_values(frame: pd.DataFrame, fps: str) -> pd.Series:

@@ -130,14 +130,14 @@ def test_detector_networks_match_the_measured_figures(module: str, cls: str, par
 # --- Tab. 5 from records ---------------------------------------------------------------------
 
 def write_run(out: Path, key: str, detector: str, backend: str, precision: str, status: str = "ok",
-              **metrics: float) -> None:
+              options: dict | None = None, **metrics: float) -> None:
     """A record shaped as the runner writes it: axes, the resolved backend config, metrics."""
     record = {
         "key": key,
         "status": status,
         "axes": {"detector": detector, "backend": backend, "dataset": "labelme", "corruption": "none",
                  "roi": "ground_truth", "tracker": "none"},
-        "config": {"backend": {"name": backend, "precision": precision},
+        "config": {"backend": {"name": backend, "precision": precision, **(options or {})},
                    "dataset": {"name": "labelme", "split": "test"}, "corruption": {"name": "none", "severity": 3},
                    "limit": None},
         "metrics": metrics if status == "ok" else {},
@@ -177,6 +177,18 @@ def test_precision_change_is_against_pytorch_fp32_on_the_same_data(tab5_records:
     table = precision_changes(load_records([tab5_records]))
     assert table.loc[("lightpointnet", "onnxruntime int8"), "Δ bin_0_1.mean3"] == pytest.approx(-0.06)
     assert table.loc[("lightpointnet", "onnxruntime fp32"), "Δ bin_0_1.mean3"] == pytest.approx(0.0)
+
+
+def test_runs_of_different_backend_options_are_told_apart(tmp_path: Path) -> None:
+    for key, method, share in (("m", "minmax", 0.64), ("p", "percentile", 0.68)):
+        write_run(tmp_path, key, "lightpointnet", "onnxruntime", "int8", options={"int8": {"method": method}},
+                  **{"bin_0_1.mean3": share})
+    write_run(tmp_path, "r", "lightpointnet", "pytorch", "fp32", **{"bin_0_1.mean3": 0.70})
+    table = precision_changes(load_records([tmp_path]))
+    assert table.loc[("lightpointnet", "onnxruntime int8 int8.method=percentile"), "Δ bin_0_1.mean3"] == \
+        pytest.approx(-0.02)
+    assert table.loc[("lightpointnet", "onnxruntime int8 int8.method=minmax"), "Δ bin_0_1.mean3"] == \
+        pytest.approx(-0.06)
 
 
 def test_report_command_writes_tab5(tab5_records: Path, capsys: pytest.CaptureFixture[str]) -> None:
