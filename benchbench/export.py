@@ -7,6 +7,7 @@ returns `points` (float32 N×3×2 pixels), so ONNX Runtime and TensorRT return p
 from __future__ import annotations
 
 import hashlib
+import inspect
 import os
 import tempfile
 import warnings
@@ -26,11 +27,25 @@ def cache_dir() -> Path:
     return Path(os.environ.get("BENCHBENCH_CACHE", REPO / "cache"))
 
 
+def source_files(network: nn.Module) -> list[Path]:
+    """The source files defining the classes of a network's modules (their forward code), sorted."""
+    files = set()
+    for module in network.modules():
+        try:
+            files.add(Path(inspect.getsourcefile(type(module)) or ""))
+        except TypeError:  # classes defined without a file (built-ins)
+            continue
+    return sorted(f for f in files if f.is_file())
+
+
 def network_hash(network: nn.Module) -> str:
-    """Hex sha256 of a network's class, structure and every tensor of its state dict."""
+    """Hex sha256 of a network's class, structure, the code of its modules, torch's version and every tensor."""
     digest = hashlib.sha256()
     cls = type(network)
-    digest.update(f"{cls.__module__}.{cls.__qualname__}\n{network!r}\n".encode())
+    digest.update(f"{cls.__module__}.{cls.__qualname__}\n{network!r}\ntorch {torch.__version__}\n".encode())
+    # the forward code (a decode, a rewrite) changes the exported graph without changing any weight
+    for path in source_files(network):
+        digest.update(path.read_bytes())
     for name, tensor in network.state_dict().items():
         value = tensor.detach().cpu().contiguous()
         digest.update(f"{name}:{value.dtype}:{tuple(value.shape)}\n".encode())

@@ -118,6 +118,30 @@ def test_export_is_cached_by_weights_hash(cache: Path) -> None:
     assert second != first and second.exists()
 
 
+def test_export_hash_follows_the_forward_code(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import importlib.util
+    import sys
+
+    def network_from(code: str, name: str) -> torch.nn.Module:
+        path = tmp_path / f"{name}.py"
+        path.write_text("import torch\n\nclass Net(torch.nn.Module):\n    def __init__(self):\n        super().__init__()\n"
+                        "        self.conv = torch.nn.Conv2d(3, 3, 1)\n\n    def forward(self, x):\n        " + code + "\n")
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        monkeypatch.setitem(sys.modules, name, module)  # imported as any module is
+        spec.loader.exec_module(module)
+        torch.manual_seed(0)
+        return module.Net()
+
+    # the same module and class name, the same structure and weights: only the forward code differs,
+    # as when the code is edited between two runs
+    first = network_from("return self.conv(x)", "net_a")
+    before = network_hash(first)
+    second = network_from("return self.conv(x) * 2", "net_a")
+    assert repr(first) == repr(second) and all(torch.equal(a, b) for a, b in zip(first.parameters(), second.parameters()))
+    assert network_hash(second) != before
+
+
 def test_export_graph_has_dynamic_batch_and_returns_points(cache: Path) -> None:
     model = onnx.load(str(export_onnx(tiny_detector().network())))
     (graph_input,), (graph_output,) = model.graph.input, model.graph.output
