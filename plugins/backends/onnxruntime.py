@@ -9,7 +9,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from benchbench.contracts import Backend, BackendUnavailable, LearnedDetector, PluginConfig, Predictor
+from benchbench.config import build_plugin
+from benchbench.contracts import Backend, BackendUnavailable, Dataset, LearnedDetector, PluginConfig, Predictor
 from benchbench.deconv import rewrite_transposed_convs
 from benchbench.export import DEFAULT_OPSET, INPUT_NAME, export_onnx
 from benchbench.quantize import CalibrationData, QuantSettings, calibration_data, quantize_int8
@@ -106,9 +107,6 @@ def int8_model(detector: LearnedDetector, model: Path, int8: Int8Config, activat
 
 def calibration_for(detector: LearnedDetector, config: CalibrationConfig) -> CalibrationData:
     """Calibration inputs from the configured dataset (built like a run's dataset)."""
-    from benchbench.config import build_plugin
-    from benchbench.contracts import Dataset
-
     dataset = build_plugin("dataset", dict(config.dataset))
     assert isinstance(dataset, Dataset)
     return calibration_data(detector, dataset, config.images)
