@@ -13,11 +13,12 @@ import torch
 
 from benchbench.config import build_plugin
 from benchbench.complexity import count_complexity
-from benchbench.contracts import Backend, BackendUnavailable
+from benchbench.contracts import Backend, BackendUnavailable, Calibration
 from benchbench.deconv import SubPixelConvTranspose, convertible, rewrite_transposed_convs
 from benchbench.export import INPUT_NAME, OUTPUT_NAME, export_onnx, network_hash
 from benchbench.nn.detector import SHIPPED_WEIGHTS
 from benchbench.registry import get_plugin_class
+from benchbench.speed import PIPELINE_STAGES, measure_speed, pipeline_fps
 from benchbench_plugins.backends.pytorch import bf16_supported
 from benchbench_plugins.backends.tensorrt import missing_requirements
 from tiny_detectors import lightpointnet_detector, sketches, tiny_detector
@@ -294,3 +295,31 @@ def test_tensorrt_fp16_agrees_with_pytorch() -> None:
     reference = backend("pytorch").prepare(detector)(inputs)
     points = backend("tensorrt").prepare(detector)(inputs)
     assert np.abs(points - reference).max() < 0.5
+
+
+def test_measure_speed_of_a_real_predictor_records_design_names_and_threads() -> None:
+    detector = tiny_detector(seed=15)
+    predict = backend("onnxruntime", threads=1).prepare(detector)
+    speed = measure_speed(predict, detector.preprocess(sketches(1, seed=29)), warmup=2, repeats=6, batch=4)
+    assert set(speed) == {"latency_ms.p50", "latency_ms.p95", "throughput_fps.b4", "threads"}
+    assert 0 < speed["latency_ms.p50"] <= speed["latency_ms.p95"]
+    assert speed["throughput_fps.b4"] > 0 and speed["threads"] == 1.0
+
+
+def test_pipeline_fps_runs_full_frames_through_every_stage() -> None:
+    detector = tiny_detector(seed=16)
+    predict = backend("onnxruntime", threads=1).prepare(detector)
+    frames = []
+    for roi in sketches(3, seed=31):
+        frame = np.full((480, 640, 3), 90, np.uint8)
+        frame[100:356, 200:456] = roi
+        frames.append(frame)
+    tracker = build_plugin("tracker", {"name": "none"})
+    result = pipeline_fps(iter(frames * 4), (200, 100, 256, 256), detector, tracker,
+                          Calibration(mm_per_px=0.78, fps=30.0), predict, warmup=2)
+    assert result["pipeline_frames"] == 10 and result["pipeline_fps"] > 0
+    assert all(result[f"pipeline_ms.{stage}"] >= 0 for stage in PIPELINE_STAGES)
+    assert result["pipeline_ms.infer"] > result["pipeline_ms.crop"]
+    with pytest.raises(ValueError, match="more than warmup"):
+        pipeline_fps(iter(frames), (200, 100, 256, 256), detector, tracker, Calibration(mm_per_px=0.78), predict,
+                     warmup=3)
