@@ -120,8 +120,8 @@ def evaluate(stages: Stages, cfg: DictConfig, run_dir: Path) -> tuple[dict[str, 
     rows: list[dict[str, Any]] = []
     corrupted = corrupt_all(samples, stages.corruption, cfg.corruption.severity, cfg.seed, loop.clock)
     with tqdm(total=total, desc="frames", unit="frame", leave=False) as bar:
-        for group in group_by_sequence(corrupted):
-            rows.extend(loop.run_group(group))
+        for sequence, group in group_by_sequence(corrupted):
+            rows.extend(loop.run_group(sequence, group))
             bar.update(len(rows) - bar.n)
     if not rows:
         raise ValueError(f"dataset {stages.dataset.config.name!r} yielded no samples")
@@ -156,11 +156,10 @@ def corrupt_all(
         yield Sample(image=image, keypoints=keypoints, meta=sample.meta)
 
 
-def group_by_sequence(samples: Iterable[Sample]) -> Iterator[list[Sample] | Iterator[Sample]]:
-    """Consecutive frames of one sequence as one group; each still as a group of its own."""
-    counter = itertools.count()
-    for _, group in itertools.groupby(samples, key=lambda s: s.meta.sequence or f"\0still{next(counter)}"):
-        yield group
+def group_by_sequence(samples: Iterable[Sample]) -> Iterator[tuple[str | None, Iterator[Sample]]]:
+    """Consecutive frames of one sequence as one group (its name, its frames); runs of stills as group None."""
+    for name, group in itertools.groupby(samples, key=lambda s: s.meta.sequence):
+        yield name, group
 
 
 class PipelineClock:
@@ -208,41 +207,72 @@ class Loop:
     video_dir: Path | None = None
     clock: PipelineClock = field(default_factory=PipelineClock)
 
-    def run_group(self, group: Iterable[Sample]) -> list[dict[str, Any]]:
-        """Calibrate the RoI and reset the tracker on a group's first frames, then detect and track it."""
+    def run_group(self, sequence: str | None, group: Iterable[Sample]) -> list[dict[str, Any]]:
+        """Detect and track one sequence, or a run of stills (each on its own, detected in batches)."""
+        return self.run_sequence(group) if sequence is not None else self.run_stills(group)
+
+    def needs_crop(self, sample: Sample) -> bool:
+        """Whether a sample is a full frame the RoI stage must crop to the detector's input size."""
+        return self.detector_size is not None and sample.image.shape[:2] != tuple(self.detector_size)[::-1]
+
+    def crop(self, sample: Sample, needs_crop: bool) -> tuple[Sample, Box | None]:
+        """The RoI crop of a sample and its box, or the sample itself where it needs none."""
+        return crop_sample(sample, self.stages.roi) if needs_crop else (sample, None)
+
+    def detect_and_track(self, pairs: list[tuple[Sample, Box | None]], reset_each: bool) -> list[dict[str, Any]]:
+        """Rows of one batch of (crop, box): the detector on all crops at once, then the tracker frame by frame."""
+        crops = [c for c, _ in pairs]
+        raw = self.predict(np.stack([c.image for c in crops]))
+        rows = []
+        for (crop, box), points in zip(pairs, raw):
+            if reset_each:
+                self.stages.tracker.reset(Calibration(mm_per_px=crop.meta.mm_per_px, fps=crop.meta.fps or 30.0))
+            rows.append(frame_row(crop, box, points, self.stages.tracker.update(points, crop.meta.time_s)))
+        return rows
+
+    def run_stills(self, stills: Iterable[Sample]) -> list[dict[str, Any]]:
+        """Stills in batches; RoI calibration and tracker reset before each one, as each stands alone."""
         stages = self.stages
-        frames = iter(group)
+        rows: list[dict[str, Any]] = []
+        stream = iter(stills)
+        while True:
+            with self.clock:
+                batch = list(itertools.islice(stream, self.batch_size))
+                if not batch:
+                    return rows
+                pairs = []
+                for sample in batch:
+                    needs_crop = self.needs_crop(sample)
+                    if needs_crop:
+                        stages.roi.calibrate([sample])
+                    pairs.append(self.crop(sample, needs_crop))
+                rows.extend(self.detect_and_track(pairs, reset_each=True))
+
+    def run_sequence(self, frames: Iterable[Sample]) -> list[dict[str, Any]]:
+        """Calibrate the RoI and the detector and reset the tracker on a sequence's first frames, then detect and track it."""
+        stages = self.stages
+        frames = iter(frames)
         with self.clock:
             head = list(itertools.islice(frames, max(1, int(getattr(stages.roi.config, "calibration_frames", 1)))))
-        first = head[0]
-        stages.tracker.reset(Calibration(mm_per_px=first.meta.mm_per_px, fps=first.meta.fps or 30.0))
-        needs_crop = self.detector_size is not None and first.image.shape[:2] != tuple(self.detector_size)[::-1]
-
-        def crop(sample: Sample) -> tuple[Sample, Box | None]:
-            return crop_sample(sample, stages.roi) if needs_crop else (sample, None)
-
-        with self.clock:
+            first = head[0]
+            stages.tracker.reset(Calibration(mm_per_px=first.meta.mm_per_px, fps=first.meta.fps or 30.0))
+            needs_crop = self.needs_crop(first)
             if needs_crop:
                 stages.roi.calibrate(head)
-            head_crops = [crop(s) for s in head]
-            if first.meta.sequence is not None:
-                stages.detector.begin_sequence([c for c, _ in head_crops])
+            head_crops = [self.crop(s, needs_crop) for s in head]
+            stages.detector.begin_sequence([c for c, _ in head_crops])
         rows: list[dict[str, Any]] = []
         kept: list[np.ndarray] = []
-        keep = self.video_dir is not None and first.meta.sequence is not None
-        stream = itertools.chain(head_crops, (crop(s) for s in frames))
+        stream = itertools.chain(head_crops, (self.crop(s, needs_crop) for s in frames))
         while True:
             with self.clock:
                 batch = list(itertools.islice(stream, self.batch_size))
                 if not batch:
                     break
-                crops, boxes = zip(*batch)
-                raw = self.predict(np.stack([c.image for c in crops]))
-                steps = [stages.tracker.update(points, c.meta.time_s) for points, c in zip(raw, crops)]
-            rows.extend(frame_row(c, box, r, st) for c, box, r, st in zip(crops, boxes, raw, steps))
-            if keep:
-                kept.extend(c.image for c in crops)
-        if keep:
+                rows.extend(self.detect_and_track(batch, reset_each=False))
+            if self.video_dir is not None:
+                kept.extend(c.image for c, _ in batch)
+        if self.video_dir is not None:
             self.write_video(first, kept, pd.DataFrame(rows))
         return rows
 
