@@ -75,19 +75,20 @@ def test_shipped_lightpointnet_is_the_default(empty_cache: Path) -> None:
 
 
 @needs_shipped
-def test_shipped_lightpointnet_predicts_in_the_pixels_of_any_image_size(empty_cache: Path) -> None:
+def test_shipped_lightpointnet_predicts_in_the_pixels_of_any_image_size() -> None:
     import cv2
+    import torch
 
-    detector = build_plugin("detector", {"name": "lightpointnet"})
-    rng = np.random.default_rng(0)
-    image = cv2.GaussianBlur((rng.random((256, 256, 3)) * 255).astype(np.uint8), (0, 0), 3)
+    image = next(iter(build_plugin("dataset", {"name": "synthetic_stills", "split": "val"}))).image
+    detector = build_plugin("detector", {"name": "lightpointnet", "weights": str(SHIPPED)})
     points = detector.predict(image[None])
     assert points.shape == (1, 3, 2) and points.dtype == np.float32
+    # The same scene at twice the resolution: points twice as far from the image's top-left edge.
     big = cv2.resize(image, (512, 512), interpolation=cv2.INTER_CUBIC)
-    points_big = detector.predict(big[None])
-    np.testing.assert_allclose(points_big, (points + 0.5) * 2 - 0.5, atol=3.0)
-    net_points = detector.network()(__import__("torch").from_numpy(detector.preprocess(image[None])))
-    np.testing.assert_allclose(net_points.detach().numpy(), points, atol=1e-3)
+    np.testing.assert_allclose(detector.predict(big[None]), (points + 0.5) * 2 - 0.5, atol=2.0)
+    with torch.inference_mode():
+        net_points = detector.network()(torch.from_numpy(detector.preprocess(image[None])))
+    np.testing.assert_allclose(net_points.numpy(), points, atol=1e-3)
 
 
 @needs_shipped
