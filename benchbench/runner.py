@@ -142,7 +142,13 @@ def make_predict(detector: Detector, backend: Backend) -> Callable[[np.ndarray],
     if not isinstance(detector, LearnedDetector):
         return detector.predict
     predictor = backend.prepare(detector)
-    return lambda images: np.asarray(predictor(detector.preprocess(images)), dtype=np.float32)
+
+    def predict(images: np.ndarray) -> np.ndarray:
+        return np.asarray(predictor(detector.preprocess(images)), dtype=np.float32)
+
+    # measure_speed records the backend's thread count from this attribute
+    predict.threads = getattr(predictor, "threads", None)  # type: ignore[attr-defined]
+    return predict
 
 
 def corrupt_all(
