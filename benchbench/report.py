@@ -125,6 +125,13 @@ def _isnan(value: Any) -> bool:
     return value is None or (isinstance(value, float) and value != value)
 
 
+def _label(value: Any) -> str:
+    """A row key as text: MISSING for NaN, whole floats without their .0."""
+    if _isnan(value):
+        return MISSING
+    return str(int(value)) if isinstance(value, float) and value.is_integer() else str(value)
+
+
 def _latex_float(value: float) -> str:
     """4 significant digits."""
     return f"{value:.4g}"
@@ -141,7 +148,7 @@ def bins_figure(frame: pd.DataFrame, by: list[str], point: str, path: Path) -> P
     table = make_table(frame, by, columns)
     if table[columns].isna().all().all():
         return None
-    labels = [" / ".join(map(str, idx)) if isinstance(idx, tuple) else str(idx) for idx in table.index]
+    labels = [" / ".join(map(_label, idx if isinstance(idx, tuple) else (idx,))) for idx in table.index]
     fig, ax = plt.subplots(figsize=(max(6, 0.9 * len(labels) + 2), 4))
     bottom = pd.Series(0.0, index=table.index)
     for column, name, colour in zip(columns, ("0-1 px", "1-5 px", "5-20 px", "miss"), ("#2b8a3e", "#74b816", "#f59f00", "#e03131")):
@@ -152,7 +159,7 @@ def bins_figure(frame: pd.DataFrame, by: list[str], point: str, path: Path) -> P
     ax.set_xlabel(" / ".join(by))
     ax.set_ylim(0, 100)
     ax.legend(loc="upper right", fontsize=8)
-    ax.tick_params(axis="x", labelrotation=30, labelsize=8)
+    plt.setp(ax.get_xticklabels(), rotation=30, ha="right", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
