@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, fields
 from typing import Iterator
 
 from benchbench.contracts import Dataset, PluginConfig, Sample
-from benchbench.data.synthetic.params import BACKGROUNDS
 from benchbench.data.synthetic.stills import StillsSpec, generate_stills
 from benchbench_plugins.datasets.labelme import LabelMeStills
 
@@ -19,16 +18,11 @@ class SyntheticStills(Dataset):
     """
 
     @dataclass
-    class Config(PluginConfig):
+    class Config(PluginConfig, StillsSpec):
+        """The generation parameters of StillsSpec (one place for their defaults), plus how to read them."""
+
         split: str = "test"
         """train, val or test."""
-        n_scenes: int = 767
-        crops_per_scene: int = 5
-        split_ratios: list[float] = field(default_factory=lambda: [6.0, 2.0, 2.0])
-        seed: int = 0
-        mm_per_px_min: float = 0.6
-        mm_per_px_max: float = 1.0
-        backgrounds: list[str] = field(default_factory=lambda: list(BACKGROUNDS))
         kind: str = "crop"
         """crop: 256×256 RoI crops; full: full frames with their RoI box in meta.roi_box."""
         cache_dir: str = ""
@@ -40,12 +34,7 @@ class SyntheticStills(Dataset):
         super().__init__(config)
         if config.kind not in ("crop", "full"):
             raise ValueError(f"synthetic_stills kind must be 'crop' or 'full', got {config.kind!r}")
-        self.spec = StillsSpec(
-            n_scenes=config.n_scenes, crops_per_scene=config.crops_per_scene,
-            split_ratios=list(config.split_ratios), seed=config.seed,
-            mm_per_px_min=config.mm_per_px_min, mm_per_px_max=config.mm_per_px_max,
-            backgrounds=list(config.backgrounds),
-        )
+        self.spec = StillsSpec(**{f.name: getattr(config, f.name) for f in fields(StillsSpec)})
         self.root = generate_stills(self.spec, config.cache_dir or None, config.workers)
         reader_config = LabelMeStills.Config(
             name="labelme", root=str(self.root), split=config.split,
