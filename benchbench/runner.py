@@ -35,7 +35,10 @@ from benchbench.frames import frame_points, full_frame_columns, points_to_column
 from benchbench.keypoints import crop_offset
 from benchbench.metrics.bins import point_metrics
 from benchbench.metrics.roi import roi_hit_rate
+from benchbench.metrics.sequence import sequence_metrics
+from benchbench.plots.video import write_tracked_video
 from benchbench.results import environment, find_ok_record, record_path, run_key, write_record
+from benchbench.speed import measure_speed
 
 PIPELINE_AXES: tuple[str, ...] = ("dataset", "corruption", "roi", "detector", "backend", "tracker")
 
@@ -284,8 +287,6 @@ class Loop:
 
     def write_video(self, first: Sample, images: list[np.ndarray], rows: pd.DataFrame) -> Path:
         """The RoI video of one sequence with its tracked points drawn (like Fig. 12 of the paper)."""
-        from benchbench.plots.video import write_tracked_video
-
         assert self.video_dir is not None
         path = self.video_dir / f"{first.meta.sequence}.mp4"
         return write_tracked_video(images, frame_points(rows, "pred"), rows["verdict"].tolist(), path,
@@ -335,16 +336,12 @@ def frame_metrics(frames: pd.DataFrame) -> dict[str, float]:
             metrics["roi_hit_rate"] = roi_hit_rate(frame_points(cropped, "gt", full_frame=True), boxes)
     metrics["n_frames"] = float(len(frames))
     if (frames["sequence"] != "").any():
-        from benchbench.metrics.sequence import sequence_metrics
-
         metrics.update(sequence_metrics(frames[frames["sequence"] != ""]))
     return metrics
 
 
 def measure_detector_speed(detector: Detector, predict: Callable[[np.ndarray], np.ndarray], cfg: DictConfig) -> dict[str, float]:
     """Latency and throughput of the detector on this run's backend."""
-    from benchbench.speed import measure_speed
-
     size = getattr(detector, "input_size", (256, 256))
     example = np.random.default_rng(cfg.seed).integers(0, 256, (1, size[1], size[0], 3), dtype=np.uint8)
     return measure_speed(predict, example, warmup=cfg.speed.warmup, repeats=cfg.speed.repeats, batch=cfg.speed.batch)
