@@ -54,12 +54,18 @@ class TrainProfile:
     """Use only the first N validation samples (0: all)."""
     stage2_epochs: int = 10
     """BlazePose: epochs of the regression branch after the heatmap branch's `epochs`."""
+    max_minutes: float = 0.0
+    """A wall-clock budget of optimisation (0: none). Training stops when it is spent; the
+    milestones then fall at fractions of the budget instead of the epochs, and a multi-stage
+    objective gives each stage the budget's share of its epochs."""
 
 
 QUICK = TrainProfile(epochs=3, milestones=[0.67], batch_size=8, max_steps=300, train_limit=64, val_limit=24,
                      stage2_epochs=2)
 FULL = TrainProfile()
 PAPER = TrainProfile(epochs=100, milestones=[0.3, 0.6, 0.9], stage2_epochs=100)
+BUDGET = TrainProfile(epochs=1000, stage2_epochs=1000, max_minutes=8.0)
+"""The same CPU time for every network (the comparison of README's learned-detector table)."""
 
 
 @dataclass
@@ -89,7 +95,10 @@ class TrainConfig:
     workers: int = 1
     """Background processes preparing augmented batches (0: augment in the training process)."""
     sigma: float = 2.0
-    """Gaussian heatmap target width in heatmap cells (heatmap objectives)."""
+    """Gaussian heatmap target width in heatmap cells (heatmap objectives and the regulariser)."""
+    heatmap_weight: float = 1.0
+    """Integral objectives: weight of the KL term pulling each softmax heatmap towards a Gaussian
+    at the true point (0: the plain integral L1 loss)."""
 
 
 def store_train_configs() -> None:
@@ -102,6 +111,7 @@ def store_train_configs() -> None:
     store.store(group="profile", name="quick", node=QUICK)
     store.store(group="profile", name="full", node=FULL)
     store.store(group="profile", name="paper", node=PAPER)
+    store.store(group="profile", name="budget", node=BUDGET)
 
 
 def compose_config(overrides: list[str]) -> DictConfig:
@@ -164,15 +174,45 @@ def gaussian_targets(keypoints: torch.Tensor, size: int, sigma: float) -> torch.
     return gy[..., :, None] * gx[..., None, :]
 
 
-def integral_loss(net: nn.Module, x: torch.Tensor, keypoints: torch.Tensor, sigma: float) -> torch.Tensor:
+@dataclass(frozen=True)
+class LossOptions:
+    """The objectives' knobs: Gaussian target width and the integral models' heatmap regulariser."""
+
+    sigma: float = 2.0
+    heatmap_weight: float = 0.0
+
+
+def coordinate_l1(points: torch.Tensor, keypoints: torch.Tensor) -> torch.Tensor:
     """L1 between predicted and true points in normalised coordinates (pixels / input size)."""
-    return (net(x).float() - keypoints).abs().mean() / CROP_SIZE
+    return (points.float() - keypoints).abs().mean() / CROP_SIZE
 
 
-def heatmap_loss(net: nn.Module, x: torch.Tensor, keypoints: torch.Tensor, sigma: float) -> torch.Tensor:
+def integral_loss(net: nn.Module, x: torch.Tensor, keypoints: torch.Tensor, options: LossOptions) -> torch.Tensor:
+    """Integral L1 loss, plus `heatmap_weight` × KL(Gaussian target ‖ softmax heatmap) where weighted.
+
+    The regulariser (DSNT, Nibali et al. 2018) gives every cell a gradient from the first step,
+    where the L1 term alone only moves the softmax's centre of mass; its optimum is the same point.
+    """
+    if not options.heatmap_weight:
+        return coordinate_l1(net(x), keypoints)
+    logits = net.heatmaps(x).float()
+    n, k, h, w = logits.shape
+    log_prob = torch.log_softmax(logits.reshape(n, k, h * w), dim=-1)
+    target = gaussian_targets(keypoints, h, options.sigma).reshape(n, k, h * w)
+    target = target / target.sum(dim=-1, keepdim=True).clamp_min(1e-12)
+    kl = (target * (torch.log(target.clamp_min(1e-12)) - log_prob)).sum(dim=-1).mean()
+    return coordinate_l1(net.decode(logits), keypoints) + options.heatmap_weight * kl
+
+
+def regression_loss(net: nn.Module, x: torch.Tensor, keypoints: torch.Tensor, options: LossOptions) -> torch.Tensor:
+    """L1 in normalised coordinates on a network that regresses points directly (no heatmaps)."""
+    return coordinate_l1(net(x), keypoints)
+
+
+def heatmap_loss(net: nn.Module, x: torch.Tensor, keypoints: torch.Tensor, options: LossOptions) -> torch.Tensor:
     """MSE between the raw heatmaps and Gaussian targets of `sigma` cells."""
     heatmaps = net.heatmaps(x).float()
-    return nn.functional.mse_loss(heatmaps, gaussian_targets(keypoints, heatmaps.shape[-1], sigma))
+    return nn.functional.mse_loss(heatmaps, gaussian_targets(keypoints, heatmaps.shape[-1], options.sigma))
 
 
 @dataclass
@@ -180,7 +220,7 @@ class Stage:
     """One training stage: its loss, what it trains, how it validates, how long."""
 
     name: str
-    loss: Callable[[nn.Module, torch.Tensor, torch.Tensor, float], torch.Tensor]
+    loss: Callable[[nn.Module, torch.Tensor, torch.Tensor, LossOptions], torch.Tensor]
     trainable: Callable[[nn.Module], list[nn.Module]]
     frozen: Callable[[nn.Module], list[nn.Module]]
     predict: Callable[[nn.Module, torch.Tensor], torch.Tensor]
@@ -208,7 +248,7 @@ def stages_for(objective: str, profile: TrainProfile) -> list[Stage]:
         return [
             Stage("heatmap", heatmap_loss, lambda n: n.heatmap_branch(), lambda n: n.regression_branch(),
                   heatmap_argmax, profile.epochs),
-            Stage("regression", integral_loss, lambda n: n.regression_branch(), lambda n: n.heatmap_branch(),
+            Stage("regression", regression_loss, lambda n: n.regression_branch(), lambda n: n.heatmap_branch(),
                   forward, profile.stage2_epochs),
         ]
     raise ValueError(f"unknown training objective {objective!r}")
@@ -304,6 +344,11 @@ def milestones(profile: TrainProfile, epochs: int) -> list[int]:
     return sorted({max(1, round(f * epochs)) for f in profile.milestones if round(f * epochs) < epochs})
 
 
+def budget_rate(profile: TrainProfile, fraction: float) -> float:
+    """Learning rate after `fraction` of a time budget: lr × gamma per milestone passed."""
+    return profile.lr * profile.gamma ** sum(fraction >= f for f in profile.milestones)
+
+
 def train(cfg: DictConfig, command: str = "") -> Path:
     """Train the configured detector; returns the path of its best checkpoint."""
     if cfg.threads:
@@ -327,6 +372,7 @@ def train(cfg: DictConfig, command: str = "") -> Path:
     augment = Augmenter.from_config(cfg.augment) if cfg.augment.entries else None
 
     stages = stages_for(cls.objective, profile)
+    loss_options = LossOptions(sigma=cfg.sigma, heatmap_weight=cfg.heatmap_weight)
     total_epochs = sum(s.epochs for s in stages)
     state = {"epoch": 0, "step": 0, "best": {}, "history": []}
     resume_file = out / "last.pt"
@@ -370,6 +416,8 @@ def train(cfg: DictConfig, command: str = "") -> Path:
         scheduler = torch.optim.lr_scheduler.MultiStepLR(optimizer, milestones(profile, stage.epochs), profile.gamma)
         for _ in range(done):
             scheduler.step()
+        budget = profile.max_minutes * 60 * stage.epochs / total_epochs
+        spent = state.setdefault("spent", {})
         while state["epoch"] < stage_end:
             epoch = state["epoch"]
             if profile.max_steps and state["step"] >= profile.max_steps:
@@ -378,26 +426,34 @@ def train(cfg: DictConfig, command: str = "") -> Path:
             set_trainable(net, stage)
             order = batches(len(train_split.images), profile.batch_size, np.random.default_rng([cfg.seed, epoch]))
             losses = []
+            progress = f"{spent.get(stage.name, 0) / 60:.1f}/{budget / 60:.1f} min" if budget else f"/{stage.epochs}"
             bar = tqdm(epoch_batches(train_split, augment, order, cfg.seed, epoch, cfg.workers), total=len(order),
-                       desc=f"{name} {stage.name} epoch {epoch + 1}/{total_epochs}", unit="step",
+                       desc=f"{name} {stage.name} epoch {epoch - first_epoch_of_stage + 1}{progress}", unit="step",
                        mininterval=1.0 if sys.stderr.isatty() else 30.0)
             last_val = state["history"][-1]["val"][SELECTION_METRIC] if state["history"] else float("nan")
             for images, keypoints in bar:
+                step_started = time.perf_counter()
+                if budget:
+                    for group in optimizer.param_groups:
+                        group["lr"] = budget_rate(profile, spent.get(stage.name, 0.0) / budget)
                 x = as_batch(images, cfg.channels_last)
                 with torch.autocast("cpu", dtype=torch.bfloat16, enabled=cfg.bf16):
-                    loss = stage.loss(net, x, torch.from_numpy(keypoints), cfg.sigma)
+                    loss = stage.loss(net, x, torch.from_numpy(keypoints), loss_options)
                 optimizer.zero_grad(set_to_none=True)
                 loss.backward()
                 optimizer.step()
                 losses.append(float(loss.detach()))
                 state["step"] += 1
                 bar.set_postfix(loss=f"{np.mean(losses[-50:]):.4g}", val_err=f"{last_val:.2f}px")
-                if profile.max_steps and state["step"] >= profile.max_steps:
+                spent[stage.name] = spent.get(stage.name, 0.0) + time.perf_counter() - step_started
+                if profile.max_steps and state["step"] >= profile.max_steps or budget and spent[stage.name] >= budget:
                     break
             bar.close()
-            scheduler.step()
+            if not budget:
+                scheduler.step()
             metrics = validate(net, stage, val_split, cfg)
-            state["epoch"] = epoch + 1
+            # A spent budget ends the stage, whatever its epoch count.
+            state["epoch"] = stage_end if budget and spent[stage.name] >= budget else epoch + 1
             entry = {"epoch": epoch + 1, "stage": stage.name, "loss": float(np.mean(losses)),
                      "seconds": time.perf_counter() - started, "lr": optimizer.param_groups[0]["lr"],
                      "val": metrics}
@@ -411,7 +467,7 @@ def train(cfg: DictConfig, command: str = "") -> Path:
             save_checkpoint(resume_file, net, meta_for(epoch + 1, metrics), train_state=state, stage=stage.name,
                             optimizer=optimizer.state_dict())
             tqdm.write(
-                f"{name} {stage.name} epoch {epoch + 1}: loss {entry['loss']:.4g}, "
+                f"{name} {stage.name} epoch {epoch - first_epoch_of_stage + 1}: loss {entry['loss']:.4g}, "
                 f"val x-error {metrics[SELECTION_METRIC]:.2f} px, 0-1 px {metrics['bin_0_1.mean3']:.1%}, "
                 f"miss {metrics['bin_gt_20.mean3']:.1%}, {entry['seconds']:.0f} s"
                 + ("  (best)" if state["best"][stage.name] is metrics else ""),
@@ -440,11 +496,17 @@ Options (Hydra overrides):
   detector=NAME            the detector to train; its options as detector.KEY=VALUE
   dataset=NAME             synthetic_stills (default) or labelme (dataset.root=DIR)
   train_split=train val_split=val
-  profile=quick|full|paper quick: a few hundred steps on a few images (tests); full: CPU-sized
-                           (10 epochs, lr ×0.1 at 50% and 80%); paper: 100 epochs, ×0.1 at 30/60/90
+  profile=quick|full|paper|budget
+                           quick: a few hundred steps on a few images (tests); full: CPU-sized
+                           (10 epochs, lr ×0.1 at 50% and 80%); paper: 100 epochs, ×0.1 at 30/60/90;
+                           budget: 8 minutes of optimisation, lr ×0.1 at 50% and 80% of the time
+  profile.max_minutes=X    stop after X minutes of optimisation (milestones then fall at fractions
+                           of the time; BlazePose's stages share it by their epochs)
   profile.epochs=N profile.batch_size=N profile.lr=X profile.milestones=[0.3,0.6,0.9]
   augment.entries=[]       clean training (default: benchbench.augment's paper_entries: crops,
                            flips, rotation, perspective, then `mixed` corruptions for half the images)
+  heatmap_weight=1.0       integral models: weight of the KL(Gaussian ‖ softmax heatmap) regulariser
+                           added to the L1 loss (0: plain integral loss); sigma= sets its width
   seed=0 resume=true out=DIR bf16=true channels_last=true threads=N workers=1 sigma=2.0
   --cfg                    print the resolved config and exit
 

@@ -13,7 +13,10 @@ from benchbench.checkpoints import CheckpointMeta, checkpoint_meta, load_into, r
 from benchbench.keypoints import cell_to_pixel, pixel_to_cell
 from benchbench.nn.blazepose import BlazePose
 from benchbench.nn.lightpointnet import LightPointNet
-from benchbench.train import FULL, PAPER, compose_config, gaussian_targets, milestones, set_trainable, stages_for, train
+from benchbench.train import (
+    BUDGET, FULL, PAPER, LossOptions, budget_rate, compose_config, gaussian_targets, integral_loss, milestones,
+    set_trainable, stages_for, train,
+)
 
 
 def test_gaussian_targets_peak_at_the_points_cell() -> None:
@@ -36,6 +39,53 @@ def test_milestones_scale_the_papers_schedule() -> None:
     assert milestones(FULL, 10) == [5, 8]
 
 
+class FixedHeatmaps(torch.nn.Module):
+    """A 'network' whose heatmap logits are a parameter, decoded by LightPointNet's soft-argmax."""
+
+    def __init__(self, logits: torch.Tensor) -> None:
+        super().__init__()
+        self.logits = torch.nn.Parameter(logits)
+        self.decode = LightPointNet().decode
+
+    def heatmaps(self, x: torch.Tensor) -> torch.Tensor:
+        return self.logits
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.decode(self.logits)
+
+
+def test_heatmap_regulariser_vanishes_at_the_gaussian_target_and_grows_away_from_it() -> None:
+    points = torch.tensor([[[100.3, 120.7], [40.0, 200.2], [210.9, 64.4]]])
+    options = LossOptions(sigma=2.0, heatmap_weight=1.0)
+    at_target = FixedHeatmaps(torch.log(gaussian_targets(points, 64, 2.0).clamp_min(1e-30)))
+    x = torch.zeros(1, 3, 256, 256)
+    plain = integral_loss(at_target, x, points, LossOptions(sigma=2.0, heatmap_weight=0.0))
+    assert plain.item() < 0.05 / 256  # the Gaussian's centre of mass is the point itself
+    assert integral_loss(at_target, x, points, options).item() == pytest.approx(plain.item(), abs=1e-4)
+    shifted = FixedHeatmaps(torch.log(gaussian_targets(points + 12.0, 64, 2.0).clamp_min(1e-30)))
+    far = integral_loss(shifted, x, points, options)
+    assert far.item() > 1.0  # 3 cells off on each axis at σ = 2 cells: KL = 2 · 3²/(2·2²) ≈ 2.25 nats
+    far.backward()
+    assert shifted.logits.grad.abs().sum() > 0
+
+
+def test_budget_rate_drops_at_fractions_of_the_time() -> None:
+    assert [budget_rate(BUDGET, f) for f in (0.0, 0.49, 0.5, 0.79, 0.8, 1.0)] == pytest.approx(
+        [1e-3, 1e-3, 1e-4, 1e-4, 1e-5, 1e-5])
+
+
+def test_a_time_budget_ends_training_before_its_epochs(tmp_path: Path) -> None:
+    overrides = ["detector=lightpointnet", "profile=budget", "profile.max_minutes=0.05", "profile.batch_size=4",
+                 "augment.entries=[]", f"out={tmp_path / 'run'}", "dataset.n_scenes=4",
+                 f"dataset.cache_dir={tmp_path / 'data'}", "workers=0"]
+    best = train(compose_config(overrides))
+    state = read_checkpoint(tmp_path / "run" / "last.pt")["train_state"]
+    assert state["epoch"] == BUDGET.epochs  # the stage is over, so a resumed run does not train on
+    assert 1 <= len(state["history"]) < 20
+    assert state["spent"]["integral"] >= 0.05 * 60
+    assert best.is_file()
+
+
 def test_blazepose_second_stage_freezes_the_heatmap_branch() -> None:
     torch.manual_seed(0)
     net = BlazePose()
@@ -48,7 +98,7 @@ def test_blazepose_second_stage_freezes_the_heatmap_branch() -> None:
     before = [p.detach().clone() for p in heatmap_params]
     optimizer = torch.optim.Adam(trained, lr=1e-3)
     x, keypoints = torch.randn(2, 3, 64, 64), torch.full((2, 3, 2), 30.0)
-    regression_stage.loss(net, x, keypoints, 2.0).backward()
+    regression_stage.loss(net, x, keypoints, LossOptions()).backward()
     optimizer.step()
     assert all(torch.equal(a, b) for a, b in zip(before, heatmap_params))
     assert regression_stage.predict is not heatmap_stage.predict
