@@ -426,7 +426,7 @@ def train(cfg: DictConfig, command: str = "") -> Path:
             set_trainable(net, stage)
             order = batches(len(train_split.images), profile.batch_size, np.random.default_rng([cfg.seed, epoch]))
             losses = []
-            progress = f"{spent.get(stage.name, 0) / 60:.1f}/{budget / 60:.1f} min" if budget else f"/{stage.epochs}"
+            progress = f", {spent.get(stage.name, 0) / 60:.1f}/{budget / 60:.1f} min" if budget else f"/{stage.epochs}"
             bar = tqdm(epoch_batches(train_split, augment, order, cfg.seed, epoch, cfg.workers), total=len(order),
                        desc=f"{name} {stage.name} epoch {epoch - first_epoch_of_stage + 1}{progress}", unit="step",
                        mininterval=1.0 if sys.stderr.isatty() else 30.0)
