@@ -20,4 +20,4 @@ class BlazePoseDetector(TorchPointDetector):
 
     network_class = BlazePose
     objective = "blazepose"
-    train_estimate = "about 9 h"
+    train_estimate = "about 1.5 h"

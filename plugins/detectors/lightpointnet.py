@@ -18,4 +18,4 @@ class LightPointNetDetector(TorchPointDetector):
 
     network_class = LightPointNet
     objective = "integral"
-    train_estimate = "about 1 h"
+    train_estimate = "about 20 min"

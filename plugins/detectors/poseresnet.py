@@ -18,4 +18,4 @@ class PoseResNetDetector(TorchPointDetector):
 
     network_class = PoseResNet
     objective = "heatmap"
-    train_estimate = "about 5 h"
+    train_estimate = "about 1 h"

@@ -20,4 +20,4 @@ class ReceptionNetDetector(TorchPointDetector):
 
     network_class = ReceptionNet
     objective = "integral"
-    train_estimate = "about 2 h"
+    train_estimate = "about 25 min"
