@@ -24,7 +24,9 @@ from torch import nn
 from tqdm import tqdm
 
 from benchbench.augment import AugmentConfig, Augmenter, PaperAugmentation
-from benchbench.checkpoints import CheckpointMeta, checkpoint_meta, read_checkpoint, save_checkpoint
+from benchbench.checkpoints import (
+    CheckpointMeta, checkpoint_meta, load_into, read_checkpoint, save_checkpoint,
+)
 from benchbench.config import build_plugin, register_configs
 from benchbench.keypoints import CROP_SIZE, HEATMAP_STRIDE, pixel_to_cell
 from benchbench.metrics.bins import point_metrics
@@ -87,6 +89,9 @@ class TrainConfig:
     """Checkpoint folder; empty: <cache>/train/<detector> (where the detector looks for weights)."""
     resume: bool = True
     """Continue from <out>/last.pt where it exists."""
+    init: str = ""
+    """Start from this checkpoint's weights (the shipped ones, say) with a fresh optimiser and
+    schedule; a network of another class or input shape is refused. Ignored when resuming."""
     bf16: bool = True
     """bfloat16 autocast for forward and backward (faster on CPUs with AVX-512 BF16 / AMX)."""
     channels_last: bool = True
@@ -385,6 +390,12 @@ def train(cfg: DictConfig, command: str = "") -> Path:
         net.load_state_dict(payload["state_dict"])
         state = payload["train_state"]
         print(f"resuming from {resume_file} after epoch {state['epoch']}", file=sys.stderr)
+    elif cfg.init:
+        try:
+            start = load_into(net, Path(cfg.init).expanduser(), (3, CROP_SIZE, CROP_SIZE))
+        except (FileNotFoundError, ValueError) as exc:  # CheckpointMismatch is a ValueError
+            raise SystemExit(f"benchbench.train: init={cfg.init}: {exc}") from exc
+        print(f"starting from {cfg.init} ({start.epochs} epochs of {start.detector})", file=sys.stderr)
 
     def meta_for(epoch: int, metrics: dict[str, float]) -> CheckpointMeta:
         return CheckpointMeta(
@@ -507,6 +518,8 @@ Options (Hydra overrides):
                            flips, rotation, perspective, then `mixed` corruptions for half the images)
   heatmap_weight=1.0       integral models: weight of the KL(Gaussian ‖ softmax heatmap) regulariser
                            added to the L1 loss (0: plain integral loss); sigma= sets its width
+  init=PATH                start from a checkpoint's weights, fresh optimiser and schedule (e.g.
+                           plugins/detectors/weights/lightpointnet.pt, to train the shipped model on)
   seed=0 resume=true out=DIR bf16=true channels_last=true threads=N workers=1 sigma=2.0
   --cfg                    print the resolved config and exit
 

@@ -140,3 +140,21 @@ def test_quick_training_on_synthetic_stills_lowers_validation_error_and_resumes(
     meta = checkpoint_meta(read_checkpoint(best))
     assert meta.val_metrics["err_px_mean.mean3"] == min(errors)
     assert meta.data_fingerprint and meta.train["config"]["profile"]["train_limit"] == 96
+
+
+SHIPPED_LPN = Path(__file__).resolve().parents[1] / "plugins" / "detectors" / "weights" / "lightpointnet.pt"
+
+
+@pytest.mark.skipif(not SHIPPED_LPN.is_file(), reason="no shipped LightPointNet weights")
+def test_init_starts_from_a_checkpoint_and_refuses_another_network(tmp_path: Path) -> None:
+    overrides = ["profile=quick", "profile.max_steps=2", "profile.batch_size=2", "profile.lr=0", "augment.entries=[]",
+                 "dataset.n_scenes=2", f"dataset.cache_dir={tmp_path / 'data'}", "workers=0", f"init={SHIPPED_LPN}"]
+    best = train(compose_config(["detector=lightpointnet", f"out={tmp_path / 'lpn'}", *overrides]))
+    shipped = read_checkpoint(SHIPPED_LPN)["state_dict"]
+    trained = read_checkpoint(best)["state_dict"]
+    net = LightPointNet()
+    names = [name for name, _ in net.named_parameters()]
+    # lr = 0: the parameters are still the shipped ones (BN statistics move in train mode, weights do not).
+    assert all(torch.equal(trained[n].float(), shipped[n].float()) for n in names)
+    with pytest.raises(SystemExit, match=r"init=.*LightPointNet.*ReceptionNet"):
+        train(compose_config(["detector=receptionnet", f"out={tmp_path / 'rn'}", *overrides]))
