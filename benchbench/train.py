@@ -420,15 +420,17 @@ def train(cfg: DictConfig, command: str = "") -> Path:
         optimizer = torch.optim.Adam(params, lr=profile.lr)
         if payload is not None and payload.get("stage") == stage.name:
             optimizer.load_state_dict(payload["optimizer"])
-        # The rate is a function of (profile, epoch), so a resumed run follows the schedule it is given now.
-        done = state["epoch"] - first_epoch_of_stage
+        # The rate is a function of (profile, epoch) — of (profile, time spent) under a budget, set
+        # before every step — so a resumed run follows the schedule it is given now.
         for group in optimizer.param_groups:
             group["lr"] = group["initial_lr"] = profile.lr
-        scheduler = torch.optim.lr_scheduler.MultiStepLR(optimizer, milestones(profile, stage.epochs), profile.gamma)
-        for _ in range(done):
-            scheduler.step()
         budget = profile.max_minutes * 60 * stage.epochs / total_epochs
         spent = state.setdefault("spent", {})
+        scheduler = None
+        if not budget:
+            scheduler = torch.optim.lr_scheduler.MultiStepLR(optimizer, milestones(profile, stage.epochs), profile.gamma)
+            for _ in range(state["epoch"] - first_epoch_of_stage):
+                scheduler.step()
         while state["epoch"] < stage_end:
             epoch = state["epoch"]
             if profile.max_steps and state["step"] >= profile.max_steps:
@@ -460,7 +462,7 @@ def train(cfg: DictConfig, command: str = "") -> Path:
                 if profile.max_steps and state["step"] >= profile.max_steps or budget and spent[stage.name] >= budget:
                     break
             bar.close()
-            if not budget:
+            if scheduler is not None:
                 scheduler.step()
             metrics = validate(net, stage, val_split, cfg)
             # A spent budget ends the stage, whatever its epoch count.
