@@ -183,8 +183,9 @@ def gaussian_targets(keypoints: torch.Tensor, size: int, sigma: float) -> torch.
 class LossOptions:
     """The objectives' knobs: Gaussian target width and the integral models' heatmap regulariser."""
 
-    sigma: float = 2.0
-    heatmap_weight: float = 0.0
+    sigma: float
+    heatmap_weight: float
+    """Their defaults are TrainConfig's `sigma` and `heatmap_weight`, the one place they are set."""
 
 
 def coordinate_l1(points: torch.Tensor, keypoints: torch.Tensor) -> torch.Tensor:

@@ -98,7 +98,7 @@ def test_blazepose_second_stage_freezes_the_heatmap_branch() -> None:
     before = [p.detach().clone() for p in heatmap_params]
     optimizer = torch.optim.Adam(trained, lr=1e-3)
     x, keypoints = torch.randn(2, 3, 64, 64), torch.full((2, 3, 2), 30.0)
-    regression_stage.loss(net, x, keypoints, LossOptions()).backward()
+    regression_stage.loss(net, x, keypoints, LossOptions(sigma=2.0, heatmap_weight=1.0)).backward()
     optimizer.step()
     assert all(torch.equal(a, b) for a, b in zip(before, heatmap_params))
     assert regression_stage.predict is not heatmap_stage.predict
