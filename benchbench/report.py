@@ -158,7 +158,8 @@ def bins_figure(frame: pd.DataFrame, by: list[str], point: str, path: Path) -> P
     ax.set_ylabel(f"share of {point} x-errors [%]")
     ax.set_xlabel(" / ".join(by))
     ax.set_ylim(0, 100)
-    ax.legend(loc="upper right", fontsize=8)
+    # Outside the axes: bars reach 100%, so any corner inside would hide one of them.
+    ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8)
     plt.setp(ax.get_xticklabels(), rotation=30, ha="right", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
