@@ -66,6 +66,21 @@ def test_displacement_error_of_a_known_offset():
     assert metrics["disp_rmse_mm"] == pytest.approx(np.sqrt(np.mean(expected**2)))
     assert metrics["disp_max_mm"] == pytest.approx(5.0 * MM_PER_PX)
     assert metrics["disp_rmse_mm.raw"] == pytest.approx(0.0, abs=1e-9)
+    assert metrics["disp_bias_mm"] == pytest.approx(np.mean(expected))
+    # the one spike is two frame-to-frame steps of 3 px among 19
+    assert metrics["disp_jitter_mm"] == pytest.approx(3.0 * MM_PER_PX / np.sqrt(19))
+
+
+def test_bias_and_jitter_separate_a_constant_offset_from_frame_noise():
+    frames = still_frames(n=4000)
+    rng = np.random.default_rng(0)
+    frames["raw_P_w_x"] += 2.0 + rng.normal(0.0, 1.0, len(frames))  # 2 px bias, 1 px white noise
+    metrics = sequence_metrics(frames)
+    assert metrics["disp_bias_mm.raw"] == pytest.approx(2.0 * MM_PER_PX, rel=0.03)
+    assert metrics["disp_jitter_mm.raw"] == pytest.approx(1.0 * MM_PER_PX, rel=0.05)
+    assert metrics["disp_rmse_mm.raw"] ** 2 == pytest.approx(
+        metrics["disp_bias_mm.raw"] ** 2 + metrics["disp_jitter_mm.raw"] ** 2, rel=0.05
+    )
 
 
 def test_corner_and_normal_split():

@@ -13,6 +13,9 @@ and `fired_rules`. Names are flat (DESIGN.md); `<name>@<sequence>` is the same m
 - corrected_rate, inherited_rate: shares of the run's tracker verdicts.
 - disp_rmse_mm, disp_max_mm: RMSE and maximum of |D_pred − D_gt| over labelled frames, D in mm;
   `.raw` the same for the detector's points; `.corner` / `.normal` inside / outside corner cases.
+- disp_bias_mm, disp_jitter_mm (and `.raw`): the error's mean, and the RMS of its change from one
+  frame to the next over √2 (within each sequence). Jitter is the frame-to-frame noise a smoother
+  can remove; a bias or a slow drift of the detector stays in the RMSE whatever the tracker does.
 """
 
 from __future__ import annotations
@@ -104,6 +107,7 @@ def frame_evaluation(frames: pd.DataFrame, th: Any = None) -> pd.DataFrame:
         {
             "sequence": sequence,
             "corner": text_column(frames, "corner_case") != "",
+            "frame": frames["frame"].to_numpy(),
             "verdict": text_column(frames, "verdict"),
             "err_mm": d["D_pred_mm"] - d["D_gt_mm"],
             "err_mm.raw": d["D_raw_mm"] - d["D_gt_mm"],
@@ -128,6 +132,21 @@ def error_stats(errors: np.ndarray, suffix: str) -> dict[str, float]:
     }
 
 
+def error_dynamics(evaluation: pd.DataFrame, column: str, suffix: str) -> dict[str, float]:
+    """disp_bias_mm / disp_jitter_mm with a suffix: mean error, and RMS frame-to-frame change / √2 in sequences."""
+    errors = evaluation[column].to_numpy()
+    metrics = {f"disp_bias_mm{suffix}": float(np.mean(errors[np.isfinite(errors)]))} if np.isfinite(errors).any() else {}
+    steps = [
+        np.diff(group.sort_values("frame", kind="stable")[column].to_numpy())
+        for name, group in evaluation.groupby("sequence", sort=False) if name
+    ]
+    steps = np.concatenate(steps) if steps else np.zeros(0)
+    steps = steps[np.isfinite(steps)]
+    if steps.size:
+        metrics[f"disp_jitter_mm{suffix}"] = float(np.sqrt(np.mean(steps**2) / 2.0))
+    return metrics
+
+
 def summarize(evaluation: pd.DataFrame) -> dict[str, float]:
     """The flat metrics of a set of evaluated frames (frame_evaluation rows)."""
     metrics: dict[str, float] = {}
@@ -146,6 +165,7 @@ def summarize(evaluation: pd.DataFrame) -> dict[str, float]:
     for column, suffix in (("err_mm", ""), ("err_mm.raw", ".raw")):
         errors = evaluation[column].to_numpy()
         metrics.update(error_stats(errors, suffix))
+        metrics.update(error_dynamics(evaluation, column, suffix))
         metrics.update(error_stats(errors[corner], f"{suffix}.corner"))
         metrics.update(error_stats(errors[~corner], f"{suffix}.normal"))
     return metrics
@@ -166,6 +186,7 @@ def implausibility_table(metrics: dict[str, float]) -> pd.DataFrame:
     """Tab. 4 of the paper from a run's metrics: per sequence frames, implausible count and rate, by rule."""
     names = sorted({key.split("@", 1)[1] for key in metrics if key.startswith("n_frames@")})
     columns = ["n_frames", "implausible_count", "implausible_rate"] + [f"implausible_rate.{r}" for r in RULES]
-    columns += ["corrected_rate", "inherited_rate", "disp_rmse_mm", "disp_rmse_mm.raw"]
+    columns += ["corrected_rate", "inherited_rate", "disp_rmse_mm", "disp_rmse_mm.raw", "disp_bias_mm.raw",
+                "disp_jitter_mm.raw", "disp_jitter_mm"]
     rows = [{column: metrics.get(f"{column}@{name}", np.nan) for column in columns} for name in names]
     return pd.DataFrame(rows, index=pd.Index(names, name="sequence"), columns=columns)
