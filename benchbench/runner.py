@@ -86,8 +86,6 @@ def run(cfg: DictConfig, run_dir: Path) -> dict[str, Any]:
         if existing is not None:
             existing["skipped"] = True
             return existing
-        # Collected only for runs that run: a skipped one would pay a `git` subprocess for nothing.
-        record["environment"] = environment()
         record["metrics"], record["timings"], frames = evaluate(stages, cfg, run_dir)
         predictions = run_dir / "predictions.csv"
         frames.to_csv(predictions, index=False)
@@ -98,7 +96,9 @@ def run(cfg: DictConfig, run_dir: Path) -> dict[str, Any]:
     except Exception as exc:  # a failing run is recorded, so that a sweep goes on
         record.update(status="failed", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
     record.setdefault("key", run_key(config, fingerprints))
-    record.setdefault("environment", environment())
+    # Collected once, here, for runs that ran or failed: a skipped one returned above without paying
+    # for the `git` subprocess.
+    record["environment"] = environment()
     record["fingerprints"] = fingerprints
     record["finished"] = datetime.now(timezone.utc).isoformat()
     path = write_record(record_path(cfg.output.dir, record["key"]), record)
