@@ -77,10 +77,8 @@ def test_flip_distance_does_not_depend_on_severity(scene):
     assert len(distances) == 1 and distances.pop() > 10
 
 
-@pytest.mark.parametrize("name", ("none",) + PHOTOMETRIC + GEOMETRIC)
+@pytest.mark.parametrize("name", PHOTOMETRIC + tuple(g for g in GEOMETRIC if g != "hflip"))
 def test_severity_outside_the_table_is_refused(name, scene):
-    if name in ("none", "hflip"):
-        pytest.skip("severity has no effect")
     with pytest.raises(ValueError, match="severity"):
         corruption(name)(scene[0], 6, np.random.default_rng(0), scene[1])
 
