@@ -102,6 +102,6 @@ def test_shipped_lightpointnet_finds_the_points_on_synthetic_test_stills() -> No
     pred = detector.predict(np.stack([s.image for s in samples]))
     metrics = point_metrics(pred, np.stack([s.keypoints for s in samples]), 1.0)
     print({k: round(v, 3) for k, v in metrics.items() if k.startswith("bin_")})
-    # The shipped weights' level (README: 50.2% in 0–1 px, 0.3% misses on all 767 test crops),
+    # The shipped weights' level (README: 51.9% in 0–1 px, 0.3% misses on all 767 test crops),
     # far from an untrained network's (0% in 0–1 px, ~40% misses); the issue's 70% is not met.
     assert metrics["bin_0_1.mean3"] > 0.40 and metrics["bin_gt_20.mean3"] < 0.02
