@@ -182,13 +182,22 @@ def test_onnxruntime_int8_is_quantised_calibrated_and_cached(quant_format: str, 
     assert int8.prepare(detector).model.stat().st_mtime_ns == stamp  # calibrated once
 
 
-def test_onnxruntime_int8_of_the_rewritten_decoder_is_integer_throughout(labelme_root: Path) -> None:
+def test_onnxruntime_int8_of_the_rewritten_decoder_has_integer_convs_only(labelme_root: Path) -> None:
     detector = tiny_detector(seed=14)
     calibration = {"dataset": {"name": "labelme", "root": str(labelme_root), "split": "train"}, "images": 2}
     predict = backend("onnxruntime", precision="int8",
                       int8={"format": "qoperator", "calibration": calibration}).prepare(detector)
-    ops = [node.op_type for node in onnx.load(str(predict.model)).graph.node]
-    assert "ConvTranspose" not in ops
+    graph = onnx.load(str(predict.model)).graph
+    ops = [node.op_type for node in graph.node]
+    # the only transposed convs left are the phase interleaves: depthwise, one-hot s×s kernels of stride s
+    constants = {node.output[0]: node.attribute[0].t for node in graph.node if node.op_type == "Constant"}
+    weights = {init.name: init for init in graph.initializer} | constants
+    interleaves = [node for node in graph.node if node.op_type == "ConvTranspose"]
+    assert interleaves
+    for node in interleaves:
+        kernel = onnx.numpy_helper.to_array(weights[node.input[1]])
+        assert kernel.shape[1] == 1 and sorted(np.unique(kernel)) == [0.0, 1.0]
+        assert (kernel.reshape(len(kernel), -1).sum(axis=1) == 1).all()
     # every conv but the heatmap layer (kept float by default) is an integer conv
     assert ops.count("Conv") == 1 and ops.count("QLinearConv") >= 6
 
