@@ -152,3 +152,33 @@ def test_frame_evaluation_columns():
     for column in ("D_gt_mm", "D_raw_mm", "D_pred_mm", "err_mm", "err_mm.raw", "corner", "implausible", "implausible.rule5"):
         assert column in evaluation
     assert evaluation["D_gt_mm"].between(10.0, 25.0).all()  # the planted D: 15.6 mm ± 5 mm
+
+
+def attenuated(seed: int, gain: float, offset_px: float, sequence: str, shift_px: float = 0.0) -> pd.DataFrame:
+    """A planted sequence (true wheel point shifted by `shift_px`) whose detected D is `gain` × the true D
+    plus an offset; the rail points are detected exactly."""
+    planted = plant(n=300, seed=seed, jitter_px=0.0, outlier_rate=0.0, bursts=0)
+    planted.truth[:, 0, 0] += shift_px
+    planted.detection = planted.truth.copy()
+    true_d = planted.truth[:, 0, 0] - planted.truth[:, 1, 0]
+    planted.detection[:, 0, 0] = planted.truth[:, 1, 0] + gain * true_d + offset_px
+    return frames_table(planted, tracker("none"), sequence)
+
+
+def test_displacement_gain_measures_an_attenuated_swing_within_each_sequence():
+    # two sequences, the same gain, mean displacements and offsets far apart: a slope pooled over
+    # both without centring each on its own mean would take the offsets' difference for a swing
+    frames = pd.concat([attenuated(1, 0.5, -20.0, "a"), attenuated(2, 0.5, 30.0, "b", shift_px=10.0)],
+                       ignore_index=True)
+    metrics = sequence_metrics(frames)
+    assert metrics["disp_gain.raw"] == pytest.approx(0.5, abs=1e-4)
+    assert metrics["disp_gain.raw@a"] == pytest.approx(0.5, abs=1e-4)
+    assert metrics["disp_gain"] == pytest.approx(0.5, abs=1e-4)  # tracker none: pred is raw
+    assert implausibility_table(metrics)["disp_gain.raw"].tolist() == pytest.approx([0.5, 0.5], abs=1e-4)
+    exact = sequence_metrics(attenuated(3, 1.0, 0.0, "c"))
+    assert exact["disp_gain.raw"] == pytest.approx(1.0, abs=1e-4)
+
+
+def test_a_still_wheel_has_no_displacement_gain():
+    metrics = sequence_metrics(still_frames())
+    assert "disp_gain.raw" not in metrics and "disp_gain" not in metrics

@@ -16,6 +16,10 @@ and `fired_rules`. Names are flat (DESIGN.md); `<name>@<sequence>` is the same m
 - disp_bias_mm, disp_jitter_mm (and `.raw`): the error's mean, and the RMS of its change from one
   frame to the next over √2 (within each sequence). Jitter is the frame-to-frame noise a smoother
   can remove; a bias or a slow drift of the detector stays in the RMSE whatever the tracker does.
+- disp_gain (and `.raw`): the least-squares slope of D_pred (D_raw) on D_gt, each centred on its
+  own sequence's mean: 1 where the points follow the wheel's lateral swing in full, below 1 where
+  the detector pulls its answers toward a typical position. Like a bias, a gain error stays in the
+  RMSE whatever a causal tracker does.
 """
 
 from __future__ import annotations
@@ -148,6 +152,24 @@ def error_dynamics(evaluation: pd.DataFrame, column: str, suffix: str) -> dict[s
     return metrics
 
 
+def displacement_gain(evaluation: pd.DataFrame, column: str, suffix: str) -> dict[str, float]:
+    """disp_gain with a suffix: slope of D in `column` on D_gt, both centred per sequence; empty without a swing."""
+    truth, found = [], []
+    for name, group in evaluation.groupby("sequence", sort=False):
+        pairs = group[["D_gt_mm", column]].to_numpy(dtype=np.float64)
+        pairs = pairs[np.isfinite(pairs).all(axis=1)]
+        if name and len(pairs) > 1:
+            centred = pairs - pairs.mean(axis=0)
+            truth.append(centred[:, 0])
+            found.append(centred[:, 1])
+    if not truth:
+        return {}
+    truth_all, found_all = np.concatenate(truth), np.concatenate(found)
+    swing = float(np.sum(truth_all**2))
+    # a still wheel (no variation of D_gt) has no gain to measure
+    return {f"disp_gain{suffix}": float(np.sum(truth_all * found_all) / swing)} if swing > 1e-12 else {}
+
+
 def summarize(evaluation: pd.DataFrame) -> dict[str, float]:
     """The flat metrics of a set of evaluated frames (frame_evaluation rows)."""
     metrics: dict[str, float] = {}
@@ -163,10 +185,11 @@ def summarize(evaluation: pd.DataFrame) -> dict[str, float]:
         metrics["corrected_rate"] = float(np.mean(verdict == "corrected"))
         metrics["inherited_rate"] = float(np.mean(verdict == "inherited"))
     corner = evaluation["corner"].to_numpy()
-    for column, suffix in (("err_mm", ""), ("err_mm.raw", ".raw")):
+    for column, displacement, suffix in (("err_mm", "D_pred_mm", ""), ("err_mm.raw", "D_raw_mm", ".raw")):
         errors = evaluation[column].to_numpy()
         metrics.update(error_stats(errors, suffix))
         metrics.update(error_dynamics(evaluation, column, suffix))
+        metrics.update(displacement_gain(evaluation, displacement, suffix))
         metrics.update(error_stats(errors[corner], f"{suffix}.corner"))
         metrics.update(error_stats(errors[~corner], f"{suffix}.normal"))
     return metrics
@@ -188,6 +211,6 @@ def implausibility_table(metrics: dict[str, float]) -> pd.DataFrame:
     names = sorted({key.split("@", 1)[1] for key in metrics if key.startswith("n_frames@")})
     columns = ["n_frames", "implausible_count", "implausible_rate"] + [f"implausible_rate.{r}" for r in RULES]
     columns += ["corrected_rate", "inherited_rate", "disp_rmse_mm", "disp_rmse_mm.raw", "disp_bias_mm.raw",
-                "disp_jitter_mm.raw", "disp_jitter_mm"]
+                "disp_jitter_mm.raw", "disp_jitter_mm", "disp_gain.raw"]
     rows = [{column: metrics.get(f"{column}@{name}", np.nan) for column in columns} for name in names]
     return pd.DataFrame(rows, index=pd.Index(names, name="sequence"), columns=columns)
