@@ -113,14 +113,16 @@ class InterleavePhases(torch.autograd.Function):
     """
 
     @staticmethod
-    def forward(ctx: object, x: torch.Tensor, block: int, c: int) -> torch.Tensor:
+    def forward(ctx: object, x: torch.Tensor, block: int, channels: int) -> torch.Tensor:
         n, _, h, w = x.shape
-        return x.reshape(n, c, block, block, h, w).permute(0, 1, 4, 2, 5, 3).reshape(n, c, h * block, w * block)
+        phases = x.reshape(n, channels, block, block, h, w)
+        return phases.permute(0, 1, 4, 2, 5, 3).reshape(n, channels, h * block, w * block)
 
     @staticmethod
-    def symbolic(g: object, x: object, block: int, c: int) -> object:
-        return g.op("ConvTranspose", x, g.op("Constant", value_t=one_hot_kernels(c * block * block, block)),
-                    group_i=c, kernel_shape_i=[block, block], strides_i=[block, block])
+    def symbolic(g: object, x: object, block: int, channels: int) -> object:
+        kernels = one_hot_kernels(channels * block * block, block)
+        return g.op("ConvTranspose", x, g.op("Constant", value_t=kernels),
+                    group_i=channels, kernel_shape_i=[block, block], strides_i=[block, block])
 
 
 def one_hot_kernels(channels: int, block: int) -> torch.Tensor:
