@@ -19,7 +19,8 @@ and `fired_rules`. Names are flat (DESIGN.md); `<name>@<sequence>` is the same m
 - disp_gain (and `.raw`): the least-squares slope of D_pred (D_raw) on D_gt, each centred on its
   own sequence's mean: 1 where the points follow the wheel's lateral swing in full, below 1 where
   the detector pulls its answers toward a typical position. Like a bias, a gain error stays in the
-  RMSE whatever a causal tracker does.
+  RMSE whatever a causal tracker does. Least squares: read it beside implausible_rate, since gross
+  outliers dominate it.
 """
 
 from __future__ import annotations
