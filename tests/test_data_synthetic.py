@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import cv2
@@ -177,3 +179,35 @@ def test_fingerprint_changes_with_generation_parameters(cache: Path) -> None:
 def test_unknown_kind_is_refused(cache: Path) -> None:
     with pytest.raises(ValueError, match="crop"):
         build_plugin("dataset", {"name": "synthetic_stills", "n_scenes": 2, "kind": "thumbnail", "cache_dir": str(cache)})
+
+
+SCRIPT = """import sys
+from benchbench.data.synthetic.stills import StillsSpec, generate_stills
+{guard}generate_stills(StillsSpec(n_scenes=2, seed=9), sys.argv[1], workers=2, progress=False)
+"""
+
+
+def run_script(tmp_path: Path, guard: str) -> subprocess.CompletedProcess:
+    """A user's script generating stills on two worker processes, run in a fresh interpreter."""
+    script = tmp_path / "generate.py"
+    script.write_text(SCRIPT.format(guard=guard))
+    return subprocess.run([sys.executable, str(script), str(tmp_path / "cache")], capture_output=True, text=True,
+                          timeout=300)
+
+
+def test_workers_render_the_same_stills_from_a_guarded_script(tmp_path: Path) -> None:
+    result = run_script(tmp_path, guard='if __name__ == "__main__":\n    ')
+    assert result.returncode == 0, result.stderr
+    folder = StillsSpec(n_scenes=2, seed=9).folder(tmp_path / "cache")
+    in_process = generate_stills(StillsSpec(n_scenes=2, seed=9), tmp_path / "one", workers=1, progress=False)
+    files = sorted(p.relative_to(folder) for p in folder.rglob("*.png"))
+    assert len(files) == 12
+    assert all((folder / rel).read_bytes() == (in_process / rel).read_bytes() for rel in files)
+
+
+def test_a_script_without_a_main_guard_fails_with_the_fix_instead_of_hanging(tmp_path: Path) -> None:
+    # each spawned worker runs the script again and asks for the folder its parent is generating
+    result = run_script(tmp_path, guard="")
+    assert result.returncode != 0
+    assert 'if __name__ == "__main__":' in result.stderr and "worker process died" in result.stderr
+    assert not StillsSpec(n_scenes=2, seed=9).folder(tmp_path / "cache").exists()

@@ -3,18 +3,17 @@
 from __future__ import annotations
 
 import dataclasses
-import multiprocessing as mp
 import os
 import shutil
 from pathlib import Path
 
-import cv2
 import numpy as np
 from tqdm import tqdm
 
 from benchbench.data.cache import cache_root, generation_lock, params_hash
 from benchbench.data.sequence_layout import META, SequenceWriter, gt_row
 from benchbench.data.synthetic.sequences import SequencePlan, SequencesSpec, plan_sequence
+from benchbench.data.workers import render_parallel
 
 GENERATOR_VERSION = "sequences-2"
 """Bump when rendered sequences change: it is part of the cache key."""
@@ -44,11 +43,6 @@ def _render(job: tuple[SequencesSpec, str, int]) -> np.ndarray:
     return _plan(spec, name).render(frame)
 
 
-def _init_worker() -> None:
-    """Workers render single-threaded: the processes share the cores."""
-    cv2.setNumThreads(1)
-
-
 def generate_sequence(spec: SequencesSpec, name: str, cache_dir: str | Path | None = None, workers: int = 0,
                       progress: bool = True) -> Path:
     """The folder of one named sequence (video or PNGs + gt.csv + meta.json), rendered unless cached."""
@@ -70,16 +64,9 @@ def _generate(spec: SequencesSpec, name: str, final: Path, workers: int, progres
     jobs = [(spec, name, i) for i in range(plan.frames)]
     workers = workers or os.cpu_count() or 1
     bar = tqdm(total=plan.frames, desc=f"sequence {name}", unit="frame", disable=not progress)
-    if workers == 1:
-        frames = map(_render, jobs)
-        for frame in frames:
-            writer.add(frame)
-            bar.update()
-    else:
-        with mp.get_context("spawn").Pool(workers, initializer=_init_worker) as pool:
-            for frame in pool.imap(_render, jobs, chunksize=4):
-                writer.add(frame)
-                bar.update()
+    for frame in render_parallel(_render, jobs, workers):
+        writer.add(frame)
+        bar.update()
     bar.close()
     m = plan.motion
     rows = [gt_row(i, float(m.time_s[i]), plan.keypoints(i), plan.displacement_mm(i), float(m.speed_kmh[i]),

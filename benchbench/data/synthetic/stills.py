@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import multiprocessing as mp
 import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 from tqdm import tqdm
 
@@ -19,6 +17,7 @@ from benchbench.data.synthetic.params import BACKGROUNDS
 from benchbench.data.synthetic.sampling import sample_scene
 from benchbench.data.synthetic.render import frame_keypoints, lateral_mm_per_px, render
 from benchbench.data.synthetic.scene import build_scene
+from benchbench.data.workers import render_parallel
 from benchbench.keypoints import crop_offset
 
 GENERATOR_VERSION = "stills-3"
@@ -90,11 +89,6 @@ def _work(job: tuple[StillsSpec, int, Path, list[str]]) -> int:
     return render_scene(*job)
 
 
-def _init_worker() -> None:
-    """Each worker process renders single-threaded: the processes share the cores."""
-    cv2.setNumThreads(1)
-
-
 def generate_stills(spec: StillsSpec, cache_dir: str | Path | None = None, workers: int = 0,
                     progress: bool = True) -> Path:
     """The folder of the stills of `spec`, generated first unless already cached."""
@@ -114,13 +108,8 @@ def _generate(spec: StillsSpec, final: Path, workers: int, progress: bool) -> Pa
     jobs = [(spec, i, tmp, splits) for i in range(spec.n_scenes)]
     workers = workers or os.cpu_count() or 1
     bar = tqdm(total=spec.n_scenes * spec.crops_per_scene, desc="synthetic stills", unit="crop", disable=not progress)
-    if workers == 1:
-        for job in jobs:
-            bar.update(_work(job))
-    else:
-        with mp.get_context("spawn").Pool(workers, initializer=_init_worker) as pool:
-            for done in pool.imap_unordered(_work, jobs, chunksize=4):
-                bar.update(done)
+    for done in render_parallel(_work, jobs, workers):
+        bar.update(done)
     bar.close()
     counts = {s: splits.count(s) for s in SPLITS}
     return publish(tmp, final, {"spec": spec.key(), "crops": counts, "kind": "synthetic_stills"})
