@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from typing import Callable, Iterable, Iterator, TypeVar
@@ -26,7 +27,8 @@ def single_threaded() -> None:
 
 def render_parallel(function: Callable[[Job], Result], jobs: Iterable[Job], workers: int,
                     chunksize: int = 4) -> Iterator[Result]:
-    """function(job) for every job, in order, on `workers` spawned processes (in this process where 1)."""
+    """function(job) for every job, in order, on `workers` spawned processes (0: one per core; 1: in this process)."""
+    workers = workers or os.cpu_count() or 1
     if workers == 1:
         yield from map(function, jobs)
         return

@@ -62,7 +62,6 @@ def _generate(spec: SequencesSpec, name: str, final: Path, workers: int, progres
     cam = plan.params.camera
     writer = SequenceWriter(tmp, spec.format, spec.fps, (cam.width, cam.height))
     jobs = [(spec, name, i) for i in range(plan.frames)]
-    workers = workers or os.cpu_count() or 1
     bar = tqdm(total=plan.frames, desc=f"sequence {name}", unit="frame", disable=not progress)
     for frame in render_parallel(_render, jobs, workers):
         writer.add(frame)

@@ -106,7 +106,6 @@ def _generate(spec: StillsSpec, final: Path, workers: int, progress: bool) -> Pa
     tmp = final.parent / f"{final.name}.tmp-{os.getpid()}"
     splits = crop_splits(spec)
     jobs = [(spec, i, tmp, splits) for i in range(spec.n_scenes)]
-    workers = workers or os.cpu_count() or 1
     bar = tqdm(total=spec.n_scenes * spec.crops_per_scene, desc="synthetic stills", unit="crop", disable=not progress)
     for done in render_parallel(_work, jobs, workers):
         bar.update(done)
