@@ -74,7 +74,9 @@ def render_scene(spec: StillsSpec, index: int, root: Path, splits: list[str]) ->
     roi = centred_box(keypoints, frame)
     info = {"mm_per_px": mm_per_px, "scene": index, "background": params.background, "seed": spec.seed}
     mine = splits[index * spec.crops_per_scene:(index + 1) * spec.crops_per_scene]
-    full_split = max(set(mine), key=mine.count)
+    # ties go to the first split in SPLITS order: a set's order follows the per-process string hash,
+    # so picking from one put a boundary scene's full frame in a different split in each process
+    full_split = max(SPLITS, key=mine.count)
     stem = f"scene{index:04d}"
     write_sample(root, full_split, stem, render(scene), keypoints, {**info, "roi_box": list(roi)}, suffix="full")
     for k, box in enumerate(crop_boxes(keypoints, spec.crops_per_scene, rng, frame)):
