@@ -25,10 +25,15 @@ def single_threaded() -> None:
     cv2.setNumThreads(1)
 
 
+def worker_count(workers: int) -> int:
+    """The number of worker processes `workers` asks for: itself, or one per core where 0."""
+    return workers or os.cpu_count() or 1
+
+
 def render_parallel(function: Callable[[Job], Result], jobs: Iterable[Job], workers: int,
                     chunksize: int = 4) -> Iterator[Result]:
     """function(job) for every job, in order, on `workers` spawned processes (0: one per core; 1: in this process)."""
-    workers = workers or os.cpu_count() or 1
+    workers = worker_count(workers)
     if workers == 1:
         yield from map(function, jobs)
         return

@@ -3,16 +3,15 @@
 from __future__ import annotations
 
 import multiprocessing as mp
-import os
 from contextlib import contextmanager
 from typing import Iterator
 
-import cv2
 import numpy as np
 
 from benchbench.data.synthetic.render import Window, frame_keypoints, render
 from benchbench.data.synthetic.sampling import sample_scene
 from benchbench.data.synthetic.scene import Scene, build_scene
+from benchbench.data.workers import single_threaded, worker_count
 
 _scenes: list[Scene] = []
 
@@ -25,7 +24,7 @@ def build_scenes(seed: int, count: int) -> list[Scene]:
 
 def _init(seed: int, count: int) -> None:
     """Worker set-up: single-threaded OpenCV, the scenes built once."""
-    cv2.setNumThreads(1)
+    single_threaded()
     _scenes[:] = build_scenes(seed, count)
 
 
@@ -51,7 +50,7 @@ def crop_jobs(scenes: list[Scene], count: int, seed: int = 0) -> list[tuple[int,
 def render_pool(seed: int, count: int, workers: int = 0) -> Iterator[mp.pool.Pool]:
     """A pool of workers (default: one per core), each holding the same `count` scenes."""
     ctx = mp.get_context("spawn")
-    with ctx.Pool(workers or os.cpu_count() or 1, initializer=_init, initargs=(seed, count)) as pool:
+    with ctx.Pool(worker_count(workers), initializer=_init, initargs=(seed, count)) as pool:
         yield pool
 
 
