@@ -74,7 +74,8 @@ def test_points_sit_on_wheel_and_rail_edges(scenes: list) -> None:
         gradient = cv2.magnitude(cv2.Sobel(image, cv2.CV_32F, 1, 0, ksize=3), cv2.Sobel(image, cv2.CV_32F, 0, 1, ksize=3))
         typical = float(np.median(gradient))
         x, y = np.round(frame_keypoints(scene)[0]).astype(int)
-        assert gradient[y - 3:y + 4, x - 3:x + 4].max() > 2 * typical
+        # 1.5×: dark steel over a rusty rail web in a dim scene is a weak edge, but an edge
+        assert gradient[y - 3:y + 4, x - 3:x + 4].max() > 1.5 * typical
 
 
 def test_a_window_renders_like_that_part_of_the_full_frame(scenes: list) -> None:
@@ -83,7 +84,7 @@ def test_a_window_renders_like_that_part_of_the_full_frame(scenes: list) -> None
     x, y = np.round(frame_keypoints(scene).mean(axis=0)).astype(int) - 128
     crop = render(scene, window=(x, y, 256, 256)).astype(np.int16)
     inner = np.abs(crop - full[y:y + 256, x:x + 256])[8:-8, 8:-8]
-    assert inner.mean() < 1.5 and np.percentile(inner, 99) < 12
+    assert inner.mean() < 0.05 and np.percentile(inner, 99) <= 1
 
 
 def test_crops_hold_their_points_at_different_places(stills: dict) -> None:

@@ -15,6 +15,12 @@ BACKGROUNDS: tuple[str, ...] = (
     "ballast_concrete", "ballast_wood", "vegetation", "switch", "crossing", "platform", "workshop", "slab",
 )
 """Kinds of track bed behind the wheel and the rail."""
+TRACK_GAUGE_MM = 1435.0
+"""Standard gauge, between the gauge faces 14 mm below the top of the rails."""
+BACK_TO_BACK_MM = (1357.0, 1363.0)
+"""Distance between the inner faces of a wheelset's wheels (in-service limits, EN 15313)."""
+FLANGE_THICKNESS_MM = (22.0, 33.0)
+"""Flange thickness 14 mm below the rolling circle, from the worn limit to a new flange."""
 
 
 @dataclass
@@ -54,6 +60,8 @@ class WheelParams:
     flange_thickness: float
     clearance: float
     """Lateral gap between flange flank and rail gauge face 14 mm below the top of the rail."""
+    play: float
+    """Largest clearance the wheelset allows: the gauge less back-to-back distance and both flanges."""
     steel: tuple[float, float, float]
     tread: tuple[float, float, float]
     face_rust: float
@@ -135,12 +143,24 @@ def sample_rail(rng: np.random.Generator) -> RailParams:
 
 
 def sample_wheel(rng: np.random.Generator, clearance: float | None = None) -> WheelParams:
-    """A wheel with flange wear, on the rail at a lateral clearance (random if not given)."""
+    """A worn wheel anywhere in its lateral play on the rail (at `clearance` if given).
+
+    The lateral position is drawn on its own, uniformly from the flange against the gauge face to
+    the far end of the play, so that nothing else in the picture predicts the displacement D.
+    """
+    radius = float(rng.uniform(420.0, 500.0))
+    flange_height = float(rng.uniform(26.0, 34.0))
+    thickness = float(rng.uniform(*FLANGE_THICKNESS_MM))
+    other_thickness = float(rng.uniform(*FLANGE_THICKNESS_MM))
+    play = TRACK_GAUGE_MM - float(rng.uniform(*BACK_TO_BACK_MM)) - thickness - other_thickness
+    # both draws always happen, so a given clearance leaves the rest of the scene unchanged
+    drawn = float(rng.uniform(0.0, play))
     return WheelParams(
-        radius=float(rng.uniform(420.0, 500.0)),
-        flange_height=float(rng.uniform(26.0, 34.0)),
-        flange_thickness=float(rng.uniform(25.0, 33.0)),
-        clearance=float(rng.uniform(0.5, 9.0) if clearance is None else clearance),
+        radius=radius,
+        flange_height=flange_height,
+        flange_thickness=thickness,
+        clearance=drawn if clearance is None else float(clearance),
+        play=play,
         steel=_colour(rng, (0.20, 0.19, 0.18), 0.07),
         tread=_colour(rng, (0.45, 0.45, 0.47), 0.12),
         face_rust=float(rng.uniform(0.0, 1.0)),

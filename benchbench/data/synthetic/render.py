@@ -19,6 +19,13 @@ from benchbench.data.synthetic.scene import NOISE_SCALE, Pose, RailInstance, Sce
 Window = tuple[int, int, int, int]
 SHIFT = 4
 SCALE = float(1 << SHIFT)
+SUPERSAMPLE = 2
+"""Shapes are drawn at this many sub-pixels per pixel and averaged down (INTER_AREA)."""
+AA_SPREAD = 0.7
+"""How far (sub-pixels) cv2's anti-aliased fill reaches outside a polygon; shapes are drawn
+shrunk by it, so that an edge's 50% crossing lies on the geometry to within a few hundredths
+of a pixel (tests/test_data_render_edges.py)."""
+MAX_MITER = 4.0
 FIELD_STEP = 8
 """Pixels per sample of the smooth fields (light, fog) before they are upsampled."""
 CIRCLE = np.linspace(0.0, 2.0 * np.pi, 160, endpoint=False)
@@ -56,8 +63,51 @@ def lateral_mm_per_px(scene: Scene, pose: Pose | None = None) -> float:
     return float(1.0 / abs(x[1] - x[0]))
 
 
+def shrink_polygon(points: np.ndarray, distance: float) -> np.ndarray:
+    """A simple polygon (N, 2) with every edge moved `distance` inwards; returned as is if too thin."""
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    area = 0.5 * float(np.sum(pts[:, 0] * np.roll(pts[:, 1], -1) - np.roll(pts[:, 0], -1) * pts[:, 1]))
+    edges = np.roll(pts, -1, axis=0) - pts
+    length = np.linalg.norm(edges, axis=1, keepdims=True)
+    if abs(area) < 1e-9 or (length < 1e-12).any():
+        return pts
+    # the inward normal is the edge turned towards the interior, which depends on the winding
+    normals = np.stack([-edges[:, 1], edges[:, 0]], axis=1) / length * np.sign(area)
+    before = np.roll(normals, 1, axis=0)
+    miter = (before + normals) / np.maximum(1.0 + np.sum(before * normals, axis=1), 1.0 / MAX_MITER)[:, None]
+    out = pts + distance * miter
+    shrunk = 0.5 * float(np.sum(out[:, 0] * np.roll(out[:, 1], -1) - np.roll(out[:, 0], -1) * out[:, 1]))
+    if shrunk * area > 0 and abs(shrunk) < abs(area):
+        return out
+    # a shape thinner than twice the distance would turn inside out: shrink it less
+    return shrink_polygon(pts, distance / 2) if distance > AA_SPREAD / 8 else pts
+
+
+def to_subpixels(pixels: np.ndarray) -> np.ndarray:
+    """Window pixel coordinates (N, 2) in supersampled canvas sub-pixels; pixel centres stay at integers."""
+    return (np.clip(np.asarray(pixels, dtype=np.float64), -1e6, 1e6) + 0.5) * SUPERSAMPLE - 0.5
+
+
+def supersampled(image: np.ndarray) -> np.ndarray:
+    """An H×W image as the (H·S)×(W·S) canvas that shapes are drawn on, each pixel repeated."""
+    size = (image.shape[1] * SUPERSAMPLE, image.shape[0] * SUPERSAMPLE)
+    return cv2.resize(image, size, interpolation=cv2.INTER_NEAREST)
+
+
+def downsampled(canvas: np.ndarray) -> np.ndarray:
+    """A supersampled canvas averaged back to pixels: each pixel the mean of its sub-pixels."""
+    size = (canvas.shape[1] // SUPERSAMPLE, canvas.shape[0] // SUPERSAMPLE)
+    return cv2.resize(canvas, size, interpolation=cv2.INTER_AREA)
+
+
+def fill_exact(canvas: np.ndarray, polygons: list[np.ndarray], colour: tuple) -> None:
+    """Fill polygons given in canvas sub-pixels (float) anti-aliased, with edges where the geometry puts them."""
+    fixed = [np.round(shrink_polygon(q, AA_SPREAD) * SCALE).astype(np.int32) for q in polygons]
+    cv2.fillPoly(canvas, fixed, colour, cv2.LINE_AA, SHIFT)
+
+
 class Painter:
-    """Draws shaded world polygons into one window of the frame."""
+    """Draws shaded world polygons into one window of the frame, on a supersampled canvas."""
 
     def __init__(self, scene: Scene, camera: Camera, window: Window, canvas: np.ndarray) -> None:
         self.scene, self.camera, self.canvas = scene, camera, canvas
@@ -78,22 +128,18 @@ class Painter:
         return tuple(float(c) for c in rgb)
 
     def _pixels(self, points: np.ndarray) -> np.ndarray:
-        """Fixed-point window pixel coordinates of world points."""
-        px = self.camera.project(points) - self.offset
-        return np.round(np.clip(px, -1e6, 1e6) * SCALE).astype(np.int32)
+        """Canvas sub-pixel coordinates (float) of world points; pixel centres stay at integers."""
+        return to_subpixels(self.camera.project(points) - self.offset)
+
+    def fill(self, polygons: list[np.ndarray], colour: tuple) -> None:
+        """Fill polygons in canvas sub-pixels with one colour."""
+        fill_exact(self.canvas, polygons, colour)
 
     def polygon(self, points: np.ndarray, colour: tuple) -> None:
         """Fill a planar world polygon, clipped to the part in front of the camera."""
         clipped = clip_near(points, self.camera)
         if len(clipped) >= 3:
-            cv2.fillPoly(self.canvas, [self._pixels(clipped)], colour, cv2.LINE_AA, SHIFT)
-
-    def hull(self, points: np.ndarray, colour: tuple) -> None:
-        """Fill the convex hull of the images of world points in front of the camera."""
-        points = points[self.camera.depth(points) > 30.0]
-        if len(points) >= 3:
-            hull = cv2.convexHull(self._pixels(points))
-            cv2.fillPoly(self.canvas, [hull], colour, cv2.LINE_AA, SHIFT)
+            self.fill([self._pixels(clipped)], colour)
 
     def blades(self, tufts: list[Tuft], track_mm: float, span: tuple[float, float]) -> None:
         """Draw grass blades, scrolled along the track by track_mm (wrapping over span)."""
@@ -106,8 +152,9 @@ class Painter:
             depth = self.camera.depth(flat).reshape(pts.shape[:2])
             if np.any(depth[:, 0] < 60.0):
                 continue
-            px = self._pixels(flat).reshape(pts.shape[0], pts.shape[1], 2)
-            thickness = max(1, int(round(self.camera.focal * tuft.width_mm / float(depth[:, 0].mean()))))
+            px = np.round(self._pixels(flat) * SCALE).astype(np.int32).reshape(pts.shape[0], pts.shape[1], 2)
+            width_px = self.camera.focal * tuft.width_mm / float(depth[:, 0].mean())
+            thickness = max(1, int(round(width_px * SUPERSAMPLE)))
             colour = self.shade(np.asarray(tuft.colour) / 255.0, np.array([0.0, 1.0, -0.3]), flat[0])
             cv2.polylines(self.canvas, list(px), False, colour, thickness, cv2.LINE_AA, SHIFT)
 
@@ -178,7 +225,7 @@ def draw_rail(p: Painter, rail: RailInstance, ground_y: float) -> None:
     pixels = p._pixels(flat).reshape(-1, 4, 2)
     for k, colour in enumerate(colours):
         if in_front[k]:
-            cv2.fillPoly(p.canvas, [pixels[k]], tuple(float(c) for c in colour), cv2.LINE_AA, SHIFT)
+            p.fill([pixels[k]], tuple(float(c) for c in colour))
         else:
             p.polygon(quads[k], tuple(float(c) for c in colour))
 
@@ -221,7 +268,7 @@ def draw_fastenings(p: Painter, rail: RailInstance, pose: Pose, gauge_side: bool
     keep = (p.camera.depth(flat).reshape(len(zs), -1) > 50.0).all(axis=1)
     px = p._pixels(flat).reshape(len(zs), 3, 4, 2)[keep]
     for face in range(3):
-        cv2.fillPoly(p.canvas, list(px[:, face]), colours[face], cv2.LINE_AA, SHIFT)
+        p.fill(list(px[:, face]), colours[face])
 
 
 def draw_wheel(p: Painter, pose: Pose) -> None:
@@ -245,7 +292,8 @@ def draw_wheel(p: Painter, pose: Pose) -> None:
     def fill(indices: list[int], colour: np.ndarray) -> None:
         points = np.concatenate([pixels[i][front[i]] for i in indices])
         if len(points) >= 3:
-            cv2.fillPoly(p.canvas, [cv2.convexHull(points)], tuple(float(c) for c in colour), cv2.LINE_AA, SHIFT)
+            hull = cv2.convexHull(points.astype(np.float32))[:, 0].astype(np.float64)
+            p.fill([hull], tuple(float(c) for c in colour))
 
     tread_start = wheel.flange_thickness + 14.0
     segments = list(range(len(profile) - 2, -1, -1))
@@ -287,20 +335,27 @@ def draw_platform(p: Painter, x: float, ground_y: float) -> None:
 
 
 def _grid(window: Window) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
-    """Full-frame pixel coordinates of a coarse grid over the window, and its shape."""
+    """Full-frame pixel coordinates of a coarse grid over the window, and its shape.
+
+    The grid is the full frame's own (sample k at k·step + (step − 1)/2), so a window's smooth
+    fields are the full frame's, wherever the window lies.
+    """
     x, y, w, h = window
-    gw, gh = w // FIELD_STEP + 2, h // FIELD_STEP + 2
-    xs = x + (np.arange(gw) - 0.5) * FIELD_STEP + (FIELD_STEP - 1) / 2
-    ys = y + (np.arange(gh) - 0.5) * FIELD_STEP + (FIELD_STEP - 1) / 2
+    kx, ky = x // FIELD_STEP - 1, y // FIELD_STEP - 1
+    gw, gh = (x + w) // FIELD_STEP - kx + 2, (y + h) // FIELD_STEP - ky + 2
+    xs = (kx + np.arange(gw)) * FIELD_STEP + (FIELD_STEP - 1) / 2
+    ys = (ky + np.arange(gh)) * FIELD_STEP + (FIELD_STEP - 1) / 2
     gx, gy = np.meshgrid(xs, ys)
     return gx, gy, (gw, gh)
 
 
 def _upsample(field: np.ndarray, window: Window) -> np.ndarray:
     """A coarse field from _grid at the window's full resolution (same dtype and channels)."""
-    # grid sample k sits at window pixel (k - 0.5)·step + (step - 1)/2, so k = x/step + 0.5 - (step - 1)/(2·step)
-    offset = 0.5 - (FIELD_STEP - 1) / (2.0 * FIELD_STEP)
-    m = np.array([[1.0 / FIELD_STEP, 0, offset], [0, 1.0 / FIELD_STEP, offset]], dtype=np.float64)
+    # window pixel u is full-frame x + u, which is grid sample (x + u − (step − 1)/2)/step − kx
+    x, y = window[0], window[1]
+    ox = (x - (FIELD_STEP - 1) / 2) / FIELD_STEP - (x // FIELD_STEP - 1)
+    oy = (y - (FIELD_STEP - 1) / 2) / FIELD_STEP - (y // FIELD_STEP - 1)
+    m = np.array([[1.0 / FIELD_STEP, 0, ox], [0, 1.0 / FIELD_STEP, oy]], dtype=np.float64)
     if field.dtype == np.float64:
         field = field.astype(np.float32)
     return cv2.warpAffine(field, m, (window[2], window[3]), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
@@ -312,7 +367,9 @@ def _blend_band(canvas: np.ndarray, weight: np.ndarray, colour: tuple[int, int, 
     rows = np.flatnonzero(weight.max(axis=1) > 0.0)
     if len(rows) == 0:
         return
-    last = min(window[3], (int(rows[-1]) + 1) * FIELD_STEP)
+    # below grid row rows[-1] + 1 the interpolated weight is 0: stop at that row's pixel
+    first_zero = (window[1] // FIELD_STEP - 1 + int(rows[-1]) + 1) * FIELD_STEP + FIELD_STEP - window[1]
+    last = int(np.clip(first_zero, 1, window[3]))
     band = _upsample(weight, (window[0], window[1], window[2], last))
     w64 = np.round(band * 64.0).astype(np.uint8)
     w64 = cv2.merge([w64, w64, w64])
@@ -391,9 +448,11 @@ def render(scene: Scene, pose: Pose | None = None, window: Window | None = None)
     cam = scene.params.camera
     window = window or (0, 0, cam.width, cam.height)
     camera = pose_camera(scene, pose)
-    canvas = np.empty((window[3], window[2], 3), dtype=np.uint8)
-    p = Painter(scene, camera, window, canvas)
-    draw_ground(p, pose, window)
+    ground = np.empty((window[3], window[2], 3), dtype=np.uint8)
+    draw_ground(Painter(scene, camera, window, ground), pose, window)
+    # shapes go onto a supersampled copy of the ground; averaging it down gives their edges
+    # exact coverage, and leaves the ground itself unchanged
+    p = Painter(scene, camera, window, supersampled(ground))
     if scene.platform_x is not None:
         draw_platform(p, scene.platform_x, scene.ground_y)
     rail_w = scene.params.rail.head_width
@@ -408,4 +467,4 @@ def render(scene: Scene, pose: Pose | None = None, window: Window | None = None)
     draw_wheel(p, pose)
     p.blades([t for t in gauge_tufts if t.blades[0, 0, 2] <= 0], pose.track_mm, span)
     p.blades(pose.occluders, 0.0, (-1e9, 1e9))
-    return apply_light(scene, pose, window, canvas)
+    return apply_light(scene, pose, window, downsampled(p.canvas))

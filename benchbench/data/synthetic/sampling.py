@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from benchbench.data.synthetic.camera import build_camera
@@ -23,7 +25,8 @@ def sample_scene(
     """One random scene: background kind, wheel and rail wear, light, and a camera that sees the points.
 
     A camera too low or too close behind the wheel would see the wheel's own rim in front of the
-    contact; such poses are drawn again.
+    contact; such poses are drawn again. The points must be seen with the wheel at either end of
+    its play, so the same scene can be rendered anywhere in it (swing sets).
     """
     seed = int(rng.integers(0, 2**31 - 1))
     background = str(backgrounds[int(rng.integers(len(backgrounds)))])
@@ -31,7 +34,8 @@ def sample_scene(
     scale_point = keypoints_3d(rail, wheel)[1]
     for _ in range(MAX_CAMERA_TRIES):
         camera = sample_camera(rng, mm_per_px_range, size)
-        if points_in_view(build_camera(camera, scale_point), rail, wheel):
+        built = build_camera(camera, scale_point)
+        if all(points_in_view(built, rail, dataclasses.replace(wheel, clearance=c)) for c in (0.0, wheel.play)):
             break
     else:
         raise RuntimeError(f"no camera pose out of {MAX_CAMERA_TRIES} sees the points; check the camera ranges")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import cv2
@@ -9,10 +10,9 @@ import numpy as np
 
 from benchbench.data.synthetic.camera import Camera, build_camera
 from benchbench.data.synthetic.geometry import keypoints_3d, rail_profile, wheel_inner_face_x
-from benchbench.data.synthetic.params import SceneParams
+from benchbench.data.synthetic.params import TRACK_GAUGE_MM, SceneParams
 from benchbench.data.synthetic.textures import GroundTexture, ground_texture
 
-GAUGE_MM = 1435.0
 SLEEPER_TOP_Y = -182.0
 NOISE_TILE = 256
 NOISE_SCALE = 16.0
@@ -128,15 +128,17 @@ def build_scene(params: SceneParams) -> Scene:
     near_z = params.camera.position[2] + 40.0
     rails = [
         RailInstance(0.0, 0.0, profile, near_z, far_z, True, kind not in ("workshop",)),
-        RailInstance(-GAUGE_MM - params.rail.head_width, 0.0, profile, near_z, far_z, True, kind not in ("workshop",)),
+        RailInstance(-TRACK_GAUGE_MM - params.rail.head_width, 0.0, profile, near_z, far_z, True, kind not in ("workshop",)),
     ]
     if kind == "switch":
         # an open switch blade diverging on the gauge side (flangeway ≥ 60 mm at the wheel)
         x = -rng.uniform(130.0, 260.0) - params.rail.head_width
         rails.append(RailInstance(x, float(rng.uniform(-0.05, 0.05)), profile, near_z, far_z, False, False))
     elif kind == "crossing":
-        # a check rail beside the gauge face: the flange runs in the flangeway between the two
-        x = wheel_inner_face_x(params.wheel) - rng.uniform(4.0, 16.0) - params.rail.head_width
+        # a check rail beside the gauge face: the flange runs in the flangeway between the two,
+        # placed from the far end of the play so that it stays put when only the wheel moves
+        far_face = wheel_inner_face_x(dataclasses.replace(params.wheel, clearance=params.wheel.play))
+        x = far_face - rng.uniform(4.0, 16.0) - params.rail.head_width
         rails.append(RailInstance(x, float(rng.uniform(-0.02, 0.0)), profile, near_z, far_z, False, False))
         rails.append(RailInstance(params.rail.head_width + rng.uniform(200, 500), float(rng.uniform(0.03, 0.08)),
                                   profile, near_z, far_z, False, False))

@@ -15,7 +15,7 @@ from benchbench.data.sequence_layout import META, SequenceWriter, gt_row
 from benchbench.data.synthetic.sequences import SequencePlan, SequencesSpec, plan_sequence
 from benchbench.data.workers import render_parallel
 
-GENERATOR_VERSION = "sequences-2"
+GENERATOR_VERSION = "sequences-3"
 """Bump when rendered sequences change: it is part of the cache key."""
 
 _plans: dict[tuple, SequencePlan] = {}

@@ -216,8 +216,9 @@ def plan_sequence(spec: SequencesSpec, name: str) -> SequencePlan:
     time_s = np.arange(frames) / fps
     speed = speed_profile(rng, frames, fps, cond.speed_kmh)
     track = cond.direction * np.cumsum(speed / 3.6 * 1000.0 / fps)
-    clearance = params.wheel.clearance
-    dx = lateral_displacement(rng, time_s, speed, fps, cond.hunting_mm, cond.drift_mm, (-7.0, clearance - 0.3))
+    # dx > 0 moves the flange towards the gauge face: it may close the gap to 0.3 mm or open it to the play
+    clearance, play = params.wheel.clearance, params.wheel.play
+    dx = lateral_displacement(rng, time_s, speed, fps, cond.hunting_mm, cond.drift_mm, (clearance - play, clearance - 0.3))
     vibration = np.clip(speed / 100.0, 0.05, 1.0)
     dy = smooth_noise(rng, frames, fps, 8.0, 0.15)
     shift = np.stack([smooth_noise(rng, frames, fps, 1.0, 0.6), smooth_noise(rng, frames, fps, 6.0, 0.8) * vibration,

@@ -20,7 +20,7 @@ from benchbench.data.synthetic.scene import build_scene
 from benchbench.data.workers import render_parallel
 from benchbench.keypoints import crop_offset
 
-GENERATOR_VERSION = "stills-3"
+GENERATOR_VERSION = "stills-4"
 """Bump when the look of the rendered stills changes: it is part of the cache key."""
 SPLITS: tuple[str, ...] = ("train", "val", "test")
 
