@@ -49,6 +49,9 @@ class SampleMeta:
     """(x, y, w, h) of the RoI in the full frame, where the dataset knows it."""
     corner_case: str | None = None
     """Label of the marked corner-case interval this frame lies in (sequences), else None."""
+    group: str | None = None
+    """Stills showing one scene with only the wheel moved (a swing set) share a group; the
+    displacement gain of stills is measured within groups."""
     extra: dict[str, Any] = field(default_factory=dict)
 
 

@@ -1,6 +1,6 @@
 """The per-frame predictions table of a run: one row per frame, points as flat columns.
 
-Columns: sequence, frame, time_s, fps, mm_per_px, corner_case, source, roi_x, roi_y, roi_w, roi_h
+Columns: sequence, frame, time_s, fps, mm_per_px, corner_case, group, source, roi_x, roi_y, roi_w, roi_h
 (the RoI box in the full frame; all 0 where the image was not cropped), then for each
 prefix in PREFIXES and each point `<prefix>_<P>_x`, `<prefix>_<P>_y`; verdict, fired_rules (";"-joined).
 gt/raw/pred points are in RoI-crop pixels (what the detector saw); add roi_x/roi_y for full-frame

@@ -36,6 +36,7 @@ from benchbench.keypoints import crop_offset
 from benchbench.metrics.bins import point_metrics
 from benchbench.metrics.roi import roi_hit_rate
 from benchbench.metrics.sequence import sequence_metrics
+from benchbench.metrics.stills import stills_metrics
 from benchbench.plots.video import write_tracked_video
 from benchbench.results import environment, find_ok_record, record_path, run_key, write_record
 from benchbench.speed import measure_speed
@@ -316,6 +317,7 @@ def frame_row(sample: Sample, box: Box | None, raw: np.ndarray, step: TrackStep)
         "fps": meta.fps if meta.fps is not None else float("nan"),
         "mm_per_px": meta.mm_per_px,
         "corner_case": meta.corner_case or "",
+        "group": meta.group or "",
     }
     row.update(zip(("roi_x", "roi_y", "roi_w", "roi_h"), box or (0, 0, 0, 0)))
     row.update(points_to_columns("gt", sample.keypoints))
@@ -339,6 +341,8 @@ def frame_metrics(frames: pd.DataFrame) -> dict[str, float]:
     metrics["n_frames"] = float(len(frames))
     if (frames["sequence"] != "").any():
         metrics.update(sequence_metrics(frames[frames["sequence"] != ""]))
+    elif len(labelled):
+        metrics.update(stills_metrics(labelled))
     return metrics
 
 

@@ -14,6 +14,7 @@ HEADLINE_METRICS: tuple[str, ...] = (
     "implausible_rate",
     "disp_rmse_mm",
     "disp_rmse_mm.raw",
+    "disp_gain.raw",
     "roi_hit_rate",
     "params",
     "macs",

@@ -153,10 +153,10 @@ def error_dynamics(evaluation: pd.DataFrame, column: str, suffix: str) -> dict[s
     return metrics
 
 
-def displacement_gain(evaluation: pd.DataFrame, column: str, suffix: str) -> dict[str, float]:
-    """disp_gain with a suffix: slope of D in `column` on D_gt, both centred per sequence; empty without a swing."""
+def displacement_gain(evaluation: pd.DataFrame, column: str, suffix: str, by: str = "sequence") -> dict[str, float]:
+    """disp_gain with a suffix: slope of D in `column` on D_gt, both centred per `by` group; empty without a swing."""
     truth, found = [], []
-    for name, group in evaluation.groupby("sequence", sort=False):
+    for name, group in evaluation.groupby(by, sort=False):
         pairs = group[["D_gt_mm", column]].to_numpy(dtype=np.float64)
         pairs = pairs[np.isfinite(pairs).all(axis=1)]
         if name and len(pairs) > 1:

@@ -56,7 +56,8 @@ class LabelMeStills(Dataset):
             sequence=None,
             frame=index,
             roi_box=tuple(int(v) for v in roi) if roi else None,
-            extra={k: v for k, v in extra.items() if k not in ("mm_per_px", "roi_box")},
+            group=str(extra["group"]) if extra.get("group") is not None else None,
+            extra={k: v for k, v in extra.items() if k not in ("mm_per_px", "roi_box", "group")},
         )
 
     def fingerprint(self) -> str:

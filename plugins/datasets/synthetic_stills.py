@@ -7,6 +7,7 @@ from typing import Iterator
 
 from benchbench.contracts import Dataset, PluginConfig, Sample
 from benchbench.data.synthetic.stills import StillsSpec, generate_stills
+from benchbench.data.synthetic.swing import generate_swing
 from benchbench_plugins.datasets.labelme import LabelMeStills
 
 
@@ -29,13 +30,23 @@ class SyntheticStills(Dataset):
         """Empty: $BENCHBENCH_CACHE, else <repo>/cache."""
         workers: int = 0
         """Processes used to generate (0: one per core)."""
+        swing_shifts: int = 0
+        """0: the stills. N ≥ 2: swing sets instead: every scene of the split rendered at N wheel
+        positions evenly over its play, everything else fixed, in one RoI box per scene; the
+        images of one scene share meta.group, within which disp_gain is measured."""
 
     def __init__(self, config: "SyntheticStills.Config") -> None:
         super().__init__(config)
         if config.kind not in ("crop", "full"):
             raise ValueError(f"synthetic_stills kind must be 'crop' or 'full', got {config.kind!r}")
+        if config.swing_shifts and config.kind != "crop":
+            raise ValueError(f"synthetic_stills swing sets are RoI crops: swing_shifts={config.swing_shifts} needs kind=crop")
         self.spec = StillsSpec(**{f.name: getattr(config, f.name) for f in fields(StillsSpec)})
-        self.root = generate_stills(self.spec, config.cache_dir or None, config.workers)
+        cache = config.cache_dir or None
+        self.root = (
+            generate_swing(self.spec, config.split, config.swing_shifts, cache, config.workers) if config.swing_shifts
+            else generate_stills(self.spec, cache, config.workers)
+        )
         reader_config = LabelMeStills.Config(
             name="labelme", root=str(self.root), split=config.split,
             suffix="256" if config.kind == "crop" else "full",

@@ -1,0 +1,36 @@
+"""Displacement metrics of stills: how well D = (x_w − x_r1)·mm_per_px is measured without time.
+
+Input is the runner's per-frame table (benchbench.frames) of labelled stills.
+
+- disp_rmse_mm, disp_max_mm, disp_bias_mm (and `.raw`): the error of D in mm over the stills.
+- disp_gain (and `.raw`): the least-squares slope of the detected D on the true D. Stills of a
+  swing set (same `group`: one scene, only the wheel moved) are centred on their group, so the
+  gain says how much of the wheel's own motion the detector follows; ungrouped stills are centred
+  on their common mean, so the gain also reflects how D varies between scenes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from benchbench.metrics.sequence import displacement_gain, displacements, error_stats, text_column
+
+POOLED = "*"
+"""Group name of the stills that belong to no swing set: they are centred together."""
+
+
+def stills_metrics(frames: pd.DataFrame) -> dict[str, float]:
+    """disp_rmse_mm, disp_max_mm, disp_bias_mm and disp_gain (tracked and `.raw`) of labelled stills."""
+    d = displacements(frames)
+    groups = text_column(frames, "group")
+    evaluation = d.assign(group=np.where(groups == "", POOLED, groups))
+    metrics: dict[str, float] = {}
+    for column, suffix in (("D_pred_mm", ""), ("D_raw_mm", ".raw")):
+        errors = (evaluation[column] - evaluation["D_gt_mm"]).to_numpy(dtype=np.float64)
+        metrics.update(error_stats(errors, suffix))
+        finite = errors[np.isfinite(errors)]
+        if finite.size:
+            metrics[f"disp_bias_mm{suffix}"] = float(finite.mean())
+        metrics.update(displacement_gain(evaluation, column, suffix, by="group"))
+    return metrics
