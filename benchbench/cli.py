@@ -1,4 +1,6 @@
-"""The `benchbench` command: `benchbench run|list|report|train|data|...` as one entry point."""
+"""The `benchbench` command: `benchbench [OVERRIDES]` runs the benchmark as `python -m benchbench` does
+(Hydra's options included: `-m`, `--cfg job`, `-sc install=bash`); `benchbench COMMAND ARGS` runs
+one of the other programs (`benchbench report results`, `benchbench train detector=...`)."""
 
 from __future__ import annotations
 
@@ -6,22 +8,24 @@ import runpy
 import sys
 
 COMMANDS: dict[str, str] = {
-    "run": "benchbench",
+    "run": "benchbench.run",
     "list": "benchbench.list",
     "report": "benchbench.report",
     "train": "benchbench.train",
+    "checkpoints": "benchbench.nn.checkpoints",
     "data": "benchbench.data",
-    "corruptions": "benchbench.corruptions",
+    "corruptions": "benchbench.plots.corruptions",
     "plots": "benchbench.plots",
 }
 
 
 def main() -> None:
-    """Dispatch `benchbench COMMAND ARGS` to `python -m <module> ARGS`."""
-    if len(sys.argv) < 2 or sys.argv[1] in ("-h", "--help") or sys.argv[1] not in COMMANDS:
-        known = ", ".join(COMMANDS)
-        print(f"usage: benchbench COMMAND [ARGS]  (commands: {known}); `benchbench COMMAND --help` for each")
-        sys.exit(0 if len(sys.argv) < 2 or sys.argv[1] in ("-h", "--help") else 2)
-    module = COMMANDS[sys.argv[1]]
-    sys.argv = [f"benchbench {sys.argv[1]}", *sys.argv[2:]]
+    """Dispatch `benchbench COMMAND ARGS` to `python -m <module> ARGS`, and anything else to the runner."""
+    command = sys.argv[1] if len(sys.argv) > 1 else ""
+    # Hydra overrides and options never match a command name, so the runner gets all the rest
+    if command in COMMANDS:
+        module = COMMANDS[command]
+        sys.argv = [f"benchbench {command}", *sys.argv[2:]]
+    else:
+        module = COMMANDS["run"]
     runpy.run_module(module, run_name="__main__", alter_sys=True)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from benchbench.registry import AXES, PluginError, load_plugins
+from benchbench.core.registry import AXES, PluginError, load_plugins
 
 
 def format_plugins(axis: str | None = None) -> tuple[str, int]:

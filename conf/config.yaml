@@ -27,4 +27,4 @@ hydra:
     chdir: false
   callbacks:
     sweep_progress:
-      _target_: benchbench.sweep.SweepProgress
+      _target_: benchbench.run.sweep.SweepProgress

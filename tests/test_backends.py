@@ -11,19 +11,19 @@ import onnx
 import pytest
 import torch
 
-from benchbench.config import build_plugin
-from benchbench.complexity import count_complexity
-from benchbench.contracts import Backend, BackendUnavailable, Calibration
-from benchbench.deconv import SubPixelConvTranspose, convertible, rewrite_transposed_convs
-from benchbench.export import INPUT_NAME, OUTPUT_NAME, export_onnx, network_hash
-from benchbench.nn.detector import SHIPPED_WEIGHTS
-from benchbench.registry import get_plugin_class
-from benchbench.speed import PIPELINE_STAGES, measure_speed, pipeline_fps
+from benchbench.core.config import build_plugin
+from benchbench.nn.complexity import count_complexity
+from benchbench.core.contracts import Backend, BackendUnavailable, Calibration
+from benchbench.deploy.deconv import SubPixelConvTranspose, convertible, rewrite_transposed_convs
+from benchbench.deploy.export import INPUT_NAME, OUTPUT_NAME, export_onnx, network_hash
+from benchbench.core.registry import get_plugin_class
+from benchbench.core.registry import get_plugin_class
+from benchbench.run.speed import PIPELINE_STAGES, measure_speed, pipeline_fps
 from benchbench_plugins.backends.pytorch import bf16_supported
 from benchbench_plugins.backends.tensorrt import missing_requirements
-from tiny_detectors import lightpointnet_detector, sketches, tiny_detector
+from support.tiny_detectors import lightpointnet_detector, sketches, tiny_detector
 
-SHIPPED_LIGHTPOINTNET = SHIPPED_WEIGHTS / "lightpointnet.pt"
+SHIPPED_LIGHTPOINTNET = get_plugin_class("detector", "lightpointnet").shipped_weights
 
 
 @pytest.fixture(autouse=True)

@@ -10,12 +10,12 @@ import torch
 from torch import nn
 from torch.utils.flop_counter import FlopCounterMode
 
-from benchbench.complexity import NORM_MACS_PER_ELEMENT, count_complexity
-from benchbench.report import load_records
-from benchbench.report import main as report_main
-from benchbench.results import record_path, write_record
-from benchbench.tab5 import UNAVAILABLE, precision_changes, tab5
-from tiny_detectors import TinyPointNet, tiny_detector
+from benchbench.nn.complexity import NORM_MACS_PER_ELEMENT, count_complexity, detector_complexity
+from benchbench.report.tables import load_records
+from benchbench.report.tables import main as report_main
+from benchbench.run.records import record_path, write_record
+from benchbench.report.tab5 import UNAVAILABLE, precision_changes, tab5
+from support.tiny_detectors import TinyPointNet, tiny_detector
 
 
 def macs(layer: nn.Module, shape: tuple[int, ...]) -> float:
@@ -104,7 +104,7 @@ def test_counting_leaves_the_network_as_it_was() -> None:
 
 def test_learned_detector_complexity_counts_its_network() -> None:
     detector = tiny_detector()
-    assert detector.complexity() == count_complexity(detector.network(), (1, 3, 256, 256))
+    assert detector_complexity(detector) == count_complexity(detector.network(), (1, 3, 256, 256))
 
 
 @pytest.mark.parametrize(

@@ -6,10 +6,10 @@ import cv2
 import numpy as np
 import pytest
 
-from benchbench.config import build_plugin
-from benchbench.contracts import Corruption, CorruptionConfig
-from benchbench.registry import load_plugins
-from benchbench.scene_sketch import sketch_wheel_rail
+from benchbench.core.config import build_plugin
+from benchbench.core.contracts import Corruption, CorruptionConfig
+from benchbench.core.registry import load_plugins
+from benchbench.plots.scene_sketch import sketch_wheel_rail
 from benchbench_plugins.corruptions.kernels import convolve, disk_kernel, line_kernel
 from benchbench_plugins.corruptions.mixed import PHOTOMETRIC
 

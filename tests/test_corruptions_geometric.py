@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from benchbench.augment import AugmentEntry, Augmenter, PaperAugmentation
-from benchbench.config import build_plugin
-from benchbench.contracts import Corruption
-from benchbench.registry import UnknownPluginError
-from benchbench.scene_sketch import sketch_wheel_rail
+from benchbench.data.augment import AugmentEntry, Augmenter, PaperAugmentation
+from benchbench.core.config import build_plugin
+from benchbench.core.contracts import Corruption
+from benchbench.core.registry import UnknownPluginError
+from benchbench.plots.scene_sketch import sketch_wheel_rail
 from benchbench_plugins.corruptions.mixed import PHOTOMETRIC
 
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from benchbench.corruptions import main
-from benchbench.corruptions_grid import render_grid
-from benchbench.scene_sketch import sketch_wheel_rail
+from benchbench.plots.corruptions import main
+from benchbench.plots.corruptions_grid import render_grid
+from benchbench.plots.scene_sketch import sketch_wheel_rail
 
 
 def test_grid_has_one_tile_per_corruption_and_severity():

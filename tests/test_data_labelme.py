@@ -9,9 +9,9 @@ import cv2
 import numpy as np
 import pytest
 
-from benchbench.config import build_plugin
+from benchbench.core.config import build_plugin
 from benchbench.data.labelme import read_image, scan_split, split_dirs, write_sample
-from benchbench.data.problems import BadInputError
+from benchbench.core.problems import BadInputError
 
 
 def _png(path: Path, seed: int, size: int = 256) -> np.ndarray:

@@ -8,10 +8,11 @@ import cv2
 import numpy as np
 import pytest
 
-from benchbench.contracts import Sample, SampleMeta
+from benchbench.core.contracts import Sample, SampleMeta
 from benchbench.data.__main__ import main
 from benchbench.data.labelme import write_sample
-from benchbench.data.pictures import POINT_COLOURS, contact_sheet, draw_points
+from benchbench.core.keypoints import POINT_COLOURS
+from benchbench.data.pictures import contact_sheet, draw_points
 
 
 def test_points_are_drawn_around_their_pixel() -> None:

@@ -10,13 +10,13 @@ import cv2
 import numpy as np
 import pytest
 
-from benchbench.config import build_plugin
-from benchbench.data.problems import BadInputError
+from benchbench.core.config import build_plugin
+from benchbench.core.problems import BadInputError
 from benchbench.data.sequence_layout import GT, META, scan_sequences
 from benchbench.data.synthetic.render import render
 from benchbench.data.synthetic.sequences import SEQUENCES, SequencesSpec, plan_sequence
 from benchbench.data.video import VideoWriter
-from benchbench.keypoints import displacement_mm
+from benchbench.core.keypoints import displacement_mm
 
 
 @pytest.fixture(scope="module")

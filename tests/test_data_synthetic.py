@@ -10,14 +10,14 @@ import cv2
 import numpy as np
 import pytest
 
-from benchbench.config import build_plugin
+from benchbench.core.config import build_plugin
 from benchbench.data.synthetic.geometry import FLANGE_TIP_OFFSET_MM, keypoints_3d, wheel_inner_face_x
 from benchbench.data.synthetic.params import BACKGROUNDS
 from benchbench.data.synthetic.sampling import sample_scene
 from benchbench.data.synthetic.render import frame_keypoints, lateral_mm_per_px, render
 from benchbench.data.synthetic.scene import build_scene
 from benchbench.data.synthetic.stills import StillsSpec, crop_splits, generate_stills
-from benchbench.keypoints import displacement_mm
+from benchbench.core.keypoints import displacement_mm
 
 N_SCENES = 12
 

@@ -8,12 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from benchbench.checkpoints import CheckpointMeta, CheckpointMismatch, file_sha256, save_checkpoint
-from benchbench.config import build_plugin
-from benchbench.nn.detector import SHIPPED_WEIGHTS, MissingWeights
+from benchbench.nn.checkpoints import CheckpointMeta, CheckpointMismatch, file_sha256, save_checkpoint
+from benchbench.core.config import build_plugin
+from benchbench.core.contracts import MissingWeights
+from benchbench.core.registry import get_plugin_class
 from benchbench.nn.lightpointnet import LightPointNet
 
-SHIPPED = SHIPPED_WEIGHTS / "lightpointnet.pt"
+SHIPPED = get_plugin_class("detector", "lightpointnet").shipped_weights
 
 
 @pytest.fixture

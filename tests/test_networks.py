@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from benchbench.keypoints import cell_to_pixel, pixel_to_cell
+from benchbench.core.keypoints import cell_to_pixel, pixel_to_cell
 from benchbench.nn.blazepose import BlazePose
 from benchbench.nn.decode import ArgmaxDecoder, IntegralDecoder
 from benchbench.nn.lightpointnet import TAB2_BNECKS, LightPointNet

@@ -5,10 +5,10 @@ from __future__ import annotations
 import textwrap
 from pathlib import Path
 
-from conftest import EXAMPLE_PLUGIN, make_venv, run_benchbench
+from support.venvs import EXAMPLE_PLUGIN, make_venv, run_benchbench
 
-from benchbench.contracts import Detector, Tracker
-from benchbench.registry import AXES, find_plugins, get_plugin_class, load_plugins
+from benchbench.core.contracts import Detector, Tracker
+from benchbench.core.registry import AXES, find_plugins, get_plugin_class, load_plugins
 
 
 def test_builtins_are_found_through_entry_points():

@@ -3,8 +3,8 @@
 import pandas as pd
 import pytest
 
-from benchbench.report import load_records, main, make_table
-from benchbench.results import record_path, write_record
+from benchbench.report.tables import load_records, main, make_table
+from benchbench.run.records import record_path, write_record
 
 
 def write(out, key, status="ok", detector="a", severity=1, **metrics):

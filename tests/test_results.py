@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from benchbench.results import find_ok_record, read_record, record_path, run_key, write_record
+from benchbench.run.records import find_ok_record, read_record, record_path, run_key, write_record
 
 
 class Unserialisable:

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import torch
 
-from benchbench.config import build_plugin
-from benchbench.contracts import Sample, SampleMeta
+from benchbench.core.config import build_plugin
+from benchbench.core.contracts import Sample, SampleMeta
 from benchbench.metrics.roi import points_inside, roi_hit_rate
 from benchbench.nn.yolov3_tiny import DEFAULT_ANCHORS, YoloV3Tiny, decode, nms, yolo_loss
 from benchbench_plugins.roi.yolov3_tiny import SHIPPED_WEIGHTS
@@ -156,7 +156,7 @@ def drawn_frames(n: int, seed: int) -> dict[str, np.ndarray]:
 
 @pytest.mark.slow
 def test_training_learns_drawn_contact_areas_and_resumes(tmp_path, monkeypatch) -> None:
-    import benchbench.train_roi as train_roi
+    import benchbench.train.roi as train_roi
 
     splits = {"train": drawn_frames(48, seed=0), "val": drawn_frames(16, seed=1)}
     monkeypatch.setattr(train_roi, "cached_split", lambda config, split: splits[split])

@@ -8,7 +8,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from conftest import run_benchbench
+from support.venvs import run_benchbench
 
 EXAMPLE = ["detector=example_edges", "tracker=example_shift", "corruption=example_roll"]
 

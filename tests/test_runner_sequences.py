@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from conftest import run_benchbench
+from support.venvs import run_benchbench
 
-from benchbench.frames import frame_points
+from benchbench.core.frames import frame_points
 
 SEQUENCE = ["dataset=synthetic_sequences", "dataset.sequence=Italy_switch", "dataset.frames_limit=16",
             "detector=template_line", "speed.repeats=3"]

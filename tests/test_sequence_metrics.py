@@ -6,9 +6,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from benchbench.config import build_plugin
-from benchbench.frames import points_columns
-from benchbench.metrics.plausibility import PlausibilityConfig
+from benchbench.core.config import build_plugin
+from benchbench.core.frames import points_columns
+from benchbench.core.plausibility import PlausibilityConfig
 from benchbench.metrics.sequence import (
     frame_evaluation,
     implausibility_table,
@@ -16,7 +16,7 @@ from benchbench.metrics.sequence import (
     read_frames,
     sequence_metrics,
 )
-from planted_trajectories import MM_PER_PX, plant, frames_table
+from support.planted_trajectories import MM_PER_PX, plant, frames_table
 
 
 def tracker(name: str):

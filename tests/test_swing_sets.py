@@ -10,11 +10,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import run_benchbench
+from support.venvs import run_benchbench
 
-from benchbench.config import build_plugin
-from benchbench.frames import points_to_columns
-from benchbench.keypoints import displacement_mm
+from benchbench.core.config import build_plugin
+from benchbench.core.frames import points_to_columns
+from benchbench.core.keypoints import displacement_mm
 from benchbench.metrics.stills import stills_metrics
 
 SHIFTS = 4

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from drawn_rois import sequence, stills
+from support.drawn_rois import sequence, stills
 
-from benchbench.config import build_plugin
-from benchbench.contracts import Sample, SampleMeta
+from benchbench.core.config import build_plugin
+from benchbench.core.contracts import Sample, SampleMeta
 from benchbench.metrics.bins import x_errors
 from benchbench_plugins.detectors.template_line import TemplateLineDetector
 

@@ -8,16 +8,16 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from benchbench.config import build_plugin
-from benchbench.contracts import Calibration, VERDICTS
-from benchbench.metrics.plausibility import (
+from benchbench.core.config import build_plugin
+from benchbench.core.contracts import Calibration, VERDICTS
+from benchbench.core.plausibility import (
     PlausibilityConfig,
     Reference,
     lateral_step_bound_mm,
     sigma_y,
     sigma_yt,
 )
-from benchbench.registry import get_plugin_class
+from benchbench.core.registry import get_plugin_class
 
 MM = 0.78
 FPS = 30.0
@@ -216,7 +216,7 @@ def test_reset_forgets_the_previous_sequence():
 
 
 def test_every_verdict_is_a_contract_verdict_on_a_planted_sequence():
-    from planted_trajectories import plant, track
+    from support.planted_trajectories import plant, track
 
     points, verdicts, fired = track(rule_engine(), plant(n=600, seed=3))
     assert set(verdicts) <= set(VERDICTS) and {"accepted", "corrected", "inherited"} == set(verdicts)

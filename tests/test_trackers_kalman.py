@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from benchbench.config import build_plugin
-from benchbench.contracts import Calibration
-from benchbench.keypoints import displacement_mm
-from planted_trajectories import MM_PER_PX, Planted, detector_faults, plant, track
+from benchbench.core.config import build_plugin
+from benchbench.core.contracts import Calibration
+from benchbench.core.keypoints import displacement_mm
+from support.planted_trajectories import MM_PER_PX, Planted, detector_faults, plant, track
 
 FPS = 30.0
 STILL = np.array([[100.0, 120.0], [80.0, 128.0], [170.0, 128.0]])

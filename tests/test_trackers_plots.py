@@ -10,11 +10,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from benchbench.config import build_plugin
+from benchbench.core.config import build_plugin
 from benchbench.plots.__main__ import main, tracker_label
 from benchbench.plots.trajectory import TrackedRun, corner_intervals, plot_trajectory
 from benchbench.plots.video import VERDICT_COLOURS, draw_tracked_frame, write_tracked_video
-from planted_trajectories import plant, frames_table
+from support.planted_trajectories import plant, frames_table
 
 
 def tables(tmp_path):

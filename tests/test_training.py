@@ -9,11 +9,12 @@ import numpy as np
 import pytest
 import torch
 
-from benchbench.checkpoints import CheckpointMeta, checkpoint_meta, load_into, read_checkpoint, save_checkpoint
-from benchbench.keypoints import cell_to_pixel, pixel_to_cell
+from benchbench.core.registry import get_plugin_class
+from benchbench.nn.checkpoints import CheckpointMeta, checkpoint_meta, load_into, read_checkpoint, save_checkpoint
+from benchbench.core.keypoints import cell_to_pixel, pixel_to_cell
 from benchbench.nn.blazepose import BlazePose
 from benchbench.nn.lightpointnet import LightPointNet
-from benchbench.train import (
+from benchbench.train.trainer import (
     BUDGET, FULL, PAPER, LossOptions, budget_rate, compose_config, gaussian_targets, integral_loss, milestones,
     set_trainable, stages_for, train,
 )
@@ -142,7 +143,7 @@ def test_quick_training_on_synthetic_stills_lowers_validation_error_and_resumes(
     assert meta.data_fingerprint and meta.train["config"]["profile"]["train_limit"] == 96
 
 
-SHIPPED_LPN = Path(__file__).resolve().parents[1] / "plugins" / "detectors" / "weights" / "lightpointnet.pt"
+SHIPPED_LPN = get_plugin_class("detector", "lightpointnet").shipped_weights
 
 
 @pytest.mark.skipif(not SHIPPED_LPN.is_file(), reason="no shipped LightPointNet weights")

@@ -8,8 +8,8 @@ from pathlib import Path
 
 from itertools import islice
 
-from benchbench.config import build_plugin
-from benchbench.data.cache import cache_root
+from benchbench.core.config import build_plugin
+from benchbench.core.paths import cache_dir
 from benchbench.data.pictures import contact_sheet, write_clip, write_sheet
 from benchbench.data.synthetic.params import BACKGROUNDS
 from benchbench.data.synthetic.sequences import SEQUENCES
@@ -43,7 +43,7 @@ def _sheet(args: argparse.Namespace) -> int:
     chosen = sorted(crops, key=lambda s: (s.meta.extra.get("crop", 0), s.meta.frame))[: args.crops]
     sheet = contact_sheet(chosen, list(islice(iter(frames), args.frames)), columns=args.columns,
                           frame_scale=args.frame_scale, crop_scale=args.crop_scale)
-    out = args.out or cache_root(args.cache_dir) / "pictures" / "contact_sheet.png"
+    out = args.out or cache_dir(args.cache_dir) / "pictures" / "contact_sheet.png"
     print(write_sheet(Path(out), sheet))
     return 0
 
@@ -54,7 +54,7 @@ def _clip(args: argparse.Namespace) -> int:
         "name": "synthetic_sequences", "sequence": args.sequence, "frames_limit": args.frames, "kind": args.kind,
         "cache_dir": str(args.cache_dir or ""), "format": "video",
     })
-    out = args.out or cache_root(args.cache_dir) / "pictures" / f"{args.sequence}_{args.kind}.mp4"
+    out = args.out or cache_dir(args.cache_dir) / "pictures" / f"{args.sequence}_{args.kind}.mp4"
     count = write_clip(Path(out), dataset, fps=30.0, scale=2.0 if args.kind == "crop" else 0.5)
     print(f"{out} ({count} frames)")
     return 0

@@ -1,4 +1,4 @@
-"""Where generated data lives: $BENCHBENCH_CACHE (default <repo>/cache), one folder per parameter hash."""
+"""Generated data in the cache (benchbench.core.paths.cache_dir): one folder per parameter hash, published when complete."""
 
 from __future__ import annotations
 
@@ -12,16 +12,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator
 
-REPO = Path(__file__).resolve().parents[2]
 COMPLETE = "meta.json"
 """Written last into a generated folder: its presence means the folder is complete."""
-
-
-def cache_root(override: str | Path | None = None) -> Path:
-    """The cache folder: `override` if given, else $BENCHBENCH_CACHE, else <repo>/cache."""
-    if override:
-        return Path(override).expanduser()
-    return Path(os.environ.get("BENCHBENCH_CACHE", REPO / "cache"))
 
 
 def params_hash(params: dict[str, Any]) -> str:

@@ -19,8 +19,8 @@ from typing import Any
 import cv2
 import numpy as np
 
-from benchbench.data.problems import Problem, raise_if_any
-from benchbench.keypoints import POINT_NAMES
+from benchbench.core.problems import Problem, raise_if_any
+from benchbench.core.keypoints import POINT_NAMES
 
 IMAGE_SUFFIXES: tuple[str, ...] = (".png", ".jpg", ".jpeg", ".bmp")
 EXTRA_KEY = "benchbench"

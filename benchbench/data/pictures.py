@@ -8,11 +8,10 @@ from typing import Iterable
 import cv2
 import numpy as np
 
-from benchbench.contracts import Sample
+from benchbench.core.contracts import Sample
+from benchbench.core.keypoints import POINT_COLOURS
 from benchbench.data.video import VideoWriter
 
-POINT_COLOURS: tuple[tuple[int, int, int], ...] = ((255, 60, 60), (60, 255, 60), (80, 140, 255))
-"""RGB of P_w, P_r1, P_r2 in every picture."""
 
 
 def draw_points(image: np.ndarray, keypoints: np.ndarray | None, scale: float = 1.0, radius: int = 4) -> np.ndarray:

@@ -17,11 +17,11 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from benchbench.contracts import Sample, SampleMeta
+from benchbench.core.contracts import Sample, SampleMeta
 from benchbench.data.labelme import read_image, write_image
-from benchbench.data.problems import Problem, raise_if_any
+from benchbench.core.problems import Problem, raise_if_any
 from benchbench.data.video import VideoError, VideoWriter, iter_video, probe_video
-from benchbench.keypoints import crop_offset
+from benchbench.core.keypoints import crop_offset
 
 META = "meta.json"
 GT = "gt.csv"

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from benchbench.keypoints import POINT_NAMES
+from benchbench.core.keypoints import POINT_NAMES
 
 BIN_EDGES: tuple[float, float, float] = (1.5, 5.5, 20.5)
 BIN_NAMES: tuple[str, str, str, str] = ("bin_0_1", "bin_1_5", "bin_5_20", "bin_gt_20")

@@ -1,6 +1,6 @@
 """Metrics of tracked sequences: implausibility (Tab. 4), tracker verdicts, displacement error in mm.
 
-Input is the runner's per-frame table (benchbench.frames): one row per frame with `sequence`,
+Input is the runner's per-frame table (benchbench.core.frames): one row per frame with `sequence`,
 `frame`, `time_s`, `fps`, `mm_per_px`, `corner_case` ("" outside marked intervals), the point
 columns of `gt` (NaN where unlabelled), `raw` (the detector) and `pred` (the tracker), `verdict`
 and `fired_rules`. Names are flat (DESIGN.md); `<name>@<sequence>` is the same metric on one sequence.
@@ -32,10 +32,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from benchbench.contracts import Calibration
-from benchbench.frames import frame_points
-from benchbench.keypoints import displacement_mm
-from benchbench.metrics.plausibility import NONFINITE, RULES, PlausibilityConfig, RuleEngine
+from benchbench.core.contracts import Calibration
+from benchbench.core.frames import frame_points
+from benchbench.core.keypoints import displacement_mm
+from benchbench.core.plausibility import NONFINITE, RULES, PlausibilityConfig, RuleEngine
 
 RULE_FLAGS: tuple[str, ...] = tuple(f"implausible.{rule}" for rule in RULES)
 

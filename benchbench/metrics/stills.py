@@ -1,6 +1,6 @@
 """Displacement metrics of stills: how well D = (x_w − x_r1)·mm_per_px is measured without time.
 
-Input is the runner's per-frame table (benchbench.frames) of labelled stills.
+Input is the runner's per-frame table (benchbench.core.frames) of labelled stills.
 
 - disp_rmse_mm, disp_max_mm, disp_bias_mm (and `.raw`): the error of D in mm over the stills.
 - disp_gain (and `.raw`): the least-squares slope of the detected D on the true D. Stills of a

@@ -13,7 +13,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from benchbench.keypoints import CROP_SIZE
+from benchbench.core.keypoints import CROP_SIZE
 from benchbench.nn.layers import conv_bn_act, deconv_head
 from benchbench.nn.resnet import EXPANSION, RESNET50_STAGES, ResNet50Trunk, resnet_stage
 

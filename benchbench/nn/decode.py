@@ -1,6 +1,6 @@
 """Heatmaps → points in input pixels: integral regression (soft-argmax) and argmax.
 
-Both map heatmap cells to pixels with `benchbench.keypoints.cell_to_pixel` (cell u of a
+Both map heatmap cells to pixels with `benchbench.core.keypoints.cell_to_pixel` (cell u of a
 stride-4 map is centred at pixel 4u + 1.5), precomputed as a buffer so the decode is part of
 the exported graph.
 """
@@ -11,7 +11,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from benchbench.keypoints import HEATMAP_STRIDE, cell_to_pixel
+from benchbench.core.keypoints import HEATMAP_STRIDE, cell_to_pixel
 
 
 class _CellCentres(nn.Module):

@@ -6,7 +6,6 @@ training objective; everything else is here.
 
 from __future__ import annotations
 
-import os
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, ClassVar
@@ -16,21 +15,13 @@ import numpy as np
 import torch
 from torch import nn
 
-from benchbench.checkpoints import file_sha256, load_into
-from benchbench.contracts import LearnedDetector, PluginConfig
-
-REPO = Path(__file__).resolve().parents[2]
-SHIPPED_WEIGHTS = REPO / "plugins" / "detectors" / "weights"
-"""Weights that ship with the repository, one <detector>.pt each."""
+from benchbench.nn.checkpoints import file_sha256, load_into
+from benchbench.core.contracts import LearnedDetector, MissingWeights, PluginConfig
+from benchbench.core.paths import cache_dir
 
 MEAN = np.array([0.485, 0.456, 0.406], dtype=np.float32)
 STD = np.array([0.229, 0.224, 0.225], dtype=np.float32)
 """Per-channel input normalisation (ImageNet statistics); part of what the weights were trained on."""
-
-
-def cache_dir() -> Path:
-    """The folder for generated data and trained checkpoints: $BENCHBENCH_CACHE, else <repo>/cache."""
-    return Path(os.environ.get("BENCHBENCH_CACHE", REPO / "cache"))
 
 
 def trained_dir(detector: str) -> Path:
@@ -42,10 +33,6 @@ def to_input(images: np.ndarray) -> np.ndarray:
     """uint8 N×H×W×3 RGB -> float32 N×3×H×W, scaled to [0, 1] and normalised per channel."""
     scaled = (np.asarray(images, dtype=np.float32) / 255.0 - MEAN) / STD
     return np.ascontiguousarray(scaled.transpose(0, 3, 1, 2))
-
-
-class MissingWeights(RuntimeError):
-    """A learned detector asked for without any weights; the message says how to train it."""
 
 
 @dataclass
@@ -71,7 +58,9 @@ class TorchPointDetector(LearnedDetector):
     objective: ClassVar[str] = "integral"
     """How benchbench.train trains it: 'integral' (L1 on points), 'heatmap' (MSE), 'blazepose' (two stages)."""
     train_estimate: ClassVar[str] = ""
-    """About how long `profile=full` training takes on the project's 2-core machine."""
+    """About how long `profile=full` training takes on a 2-core CPU."""
+    shipped_weights: ClassVar[Path | None] = None
+    """The weights file the plugin ships next to its module, where it ships one."""
 
     def __init__(self, config: LearnedDetectorConfig) -> None:
         super().__init__(config)
@@ -102,13 +91,9 @@ class TorchPointDetector(LearnedDetector):
         name = self.config.name
         if self.config.weights:
             return Path(self.config.weights).expanduser()
-        for candidate in (SHIPPED_WEIGHTS / f"{name}.pt", trained_dir(name) / "best.pt"):
-            if candidate.is_file():
+        for candidate in (self.shipped_weights, trained_dir(name) / "best.pt"):
+            if candidate is not None and candidate.is_file():
                 return candidate
-        if self.config.auto_train:
-            from benchbench.train import train_detector
-
-            return train_detector(name, profile="full")
         raise MissingWeights(
             f"detector {name!r} has no trained weights: train them with `{self.train_command()}` "
             f"({self.train_estimate} on this machine), or pass detector.weights=PATH, "

@@ -8,7 +8,7 @@ from typing import Iterable, Sequence
 import cv2
 import numpy as np
 
-from benchbench.keypoints import displacement_mm
+from benchbench.core.keypoints import displacement_mm
 
 VERDICT_COLOURS: dict[str, tuple[int, int, int]] = {
     "accepted": (40, 220, 40),

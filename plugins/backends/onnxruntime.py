@@ -9,11 +9,11 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from benchbench.config import build_plugin
-from benchbench.contracts import Backend, BackendUnavailable, Dataset, LearnedDetector, PluginConfig, Predictor
-from benchbench.deconv import rewrite_transposed_convs
-from benchbench.export import DEFAULT_OPSET, INPUT_NAME, export_onnx
-from benchbench.quantize import CalibrationData, QuantSettings, calibration_data, quantize_int8
+from benchbench.core.config import build_plugin
+from benchbench.core.contracts import Backend, BackendUnavailable, Dataset, LearnedDetector, PluginConfig, Predictor
+from benchbench.deploy.deconv import rewrite_transposed_convs
+from benchbench.deploy.export import DEFAULT_OPSET, INPUT_NAME, export_onnx
+from benchbench.deploy.quantize import CalibrationData, QuantSettings, calibration_data, quantize_int8
 
 PRECISIONS: tuple[str, ...] = ("fp32", "int8")
 OPTIMISATION_LEVELS: tuple[str, ...] = ("disable", "basic", "extended", "all")
@@ -128,7 +128,7 @@ class OnnxRuntimeBackend(Backend):
         spinning: bool = True
         """Let idle worker threads spin for the next call (lower latency, busier cores)."""
         deconv_as_conv: bool = True
-        """Export transposed convs as phase convs + depth-to-space (benchbench.deconv), batch norm and ReLU
+        """Export transposed convs as phase convs + depth-to-space (benchbench.deploy.deconv), batch norm and ReLU
         folded in: the same function and true MACs, faster in fp32, and int8 then covers the decoder
         (the CPU provider has no int8 transposed conv). False exports the network as it is."""
         opset: int = DEFAULT_OPSET

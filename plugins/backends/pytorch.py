@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from benchbench.contracts import Backend, BackendUnavailable, LearnedDetector, PluginConfig, Predictor
+from benchbench.core.contracts import Backend, BackendUnavailable, LearnedDetector, PluginConfig, Predictor
 
 PRECISIONS: tuple[str, ...] = ("fp32", "bf16")
 

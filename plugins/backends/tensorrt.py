@@ -13,8 +13,9 @@ import importlib.util
 from dataclasses import dataclass, field
 from typing import Any
 
-from benchbench.contracts import Backend, BackendUnavailable, LearnedDetector, PluginConfig, Predictor
-from benchbench.export import DEFAULT_OPSET, cache_dir, export_onnx
+from benchbench.core.contracts import Backend, BackendUnavailable, LearnedDetector, PluginConfig, Predictor
+from benchbench.core.paths import cache_dir
+from benchbench.deploy.export import DEFAULT_OPSET, export_onnx
 from benchbench_plugins.backends.onnxruntime import Int8Config, OrtPredictor, create_session, int8_model, session_options
 
 PRECISIONS: tuple[str, ...] = ("fp16", "int8")

@@ -6,7 +6,7 @@ from typing import Sequence
 
 import numpy as np
 
-from benchbench.contracts import Corruption
+from benchbench.core.contracts import Corruption
 
 
 def check_image(image: np.ndarray) -> np.ndarray:

@@ -7,7 +7,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from benchbench.contracts import CorruptionConfig
+from benchbench.core.contracts import CorruptionConfig
 from benchbench_plugins.corruptions.base import PhotometricCorruption, level
 from benchbench_plugins.corruptions.kernels import convolve, disk_kernel, line_kernel
 

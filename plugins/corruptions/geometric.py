@@ -1,7 +1,7 @@
 """Geometric augmentations that move the keypoints with the pixels: hflip, rotation, perspective,
 random_crop.
 
-All use the pixel-centre convention of benchbench.keypoints (pixel (i, j) centred at x=j, y=i),
+All use the pixel-centre convention of benchbench.core.keypoints (pixel (i, j) centred at x=j, y=i),
 which is also OpenCV's for warps, so a point and the pixel under it move together exactly.
 Magnitudes come from per-severity tables as bands: severity s draws from (table[s-2], table[s]],
 so severities 1..5 together cover 0..table[-1] and each one lies further from the clean image.
@@ -15,8 +15,8 @@ from typing import Callable
 import cv2
 import numpy as np
 
-from benchbench.contracts import Corruption, CorruptionConfig
-from benchbench.keypoints import CROP_SIZE, as_keypoints, crop_offset
+from benchbench.core.contracts import Corruption, CorruptionConfig
+from benchbench.core.keypoints import CROP_SIZE, as_keypoints, crop_offset
 from benchbench_plugins.corruptions.base import band, check_image
 
 

@@ -14,7 +14,7 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
-from benchbench.contracts import CorruptionConfig
+from benchbench.core.contracts import CorruptionConfig
 from benchbench_plugins.corruptions.base import PhotometricCorruption, level
 
 

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from benchbench.contracts import Corruption, CorruptionConfig
+from benchbench.core.contracts import Corruption, CorruptionConfig
 
 PHOTOMETRIC: tuple[str, ...] = (
     "gaussian_noise", "shot_noise", "impulse_noise", "defocus_blur", "motion_blur",
@@ -31,7 +31,7 @@ class Mixed(Corruption):
         """Inclusive [low, high] the severity is drawn from (paper: 1..3)."""
 
     def __init__(self, config: Config) -> None:
-        from benchbench.config import build_plugin
+        from benchbench.core.config import build_plugin
 
         super().__init__(config)
         if not config.members:

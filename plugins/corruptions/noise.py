@@ -14,7 +14,7 @@ from statistics import NormalDist
 
 import numpy as np
 
-from benchbench.contracts import CorruptionConfig
+from benchbench.core.contracts import CorruptionConfig
 from benchbench_plugins.corruptions.base import PhotometricCorruption, level
 from benchbench_plugins.corruptions.sampling import uniform_u16
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from benchbench.contracts import Corruption
+from benchbench.core.contracts import Corruption
 from benchbench_plugins.corruptions.base import check_image
 
 

@@ -19,12 +19,6 @@ def uniform_u16(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
     return np.frombuffer(rng.bytes(2 * count), dtype=np.uint16).reshape(shape)
 
 
-def uniform_u8(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
-    """Independent uniform integers 0..255 of the given shape."""
-    count = int(np.prod(shape))
-    return np.frombuffer(rng.bytes(count), dtype=np.uint8).reshape(shape)
-
-
 @lru_cache(maxsize=1)
 def normal_quantiles() -> np.ndarray:
     """Standard normal inverse CDF at the 65,536 mid-quantiles (k + 0.5) / 65536, float32."""

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from benchbench.contracts import CorruptionConfig
+from benchbench.core.contracts import CorruptionConfig
 from benchbench_plugins.corruptions.base import PhotometricCorruption, level
 from benchbench_plugins.corruptions.fractal import plasma_fractal
 from benchbench_plugins.corruptions.frost_texture import FrostRecipe, frost_texture

@@ -6,7 +6,7 @@ import hashlib
 from dataclasses import dataclass
 from typing import Iterator
 
-from benchbench.contracts import Dataset, PluginConfig, Sample
+from benchbench.core.contracts import Dataset, PluginConfig, Sample
 from benchbench.data.sequence_layout import SequenceRecord, scan_sequences, sequence_samples
 
 KINDS = ("full", "crop")

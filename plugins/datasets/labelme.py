@@ -7,9 +7,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
 
-from benchbench.contracts import Dataset, PluginConfig, Sample, SampleMeta
+from benchbench.core.contracts import Dataset, PluginConfig, Sample, SampleMeta
 from benchbench.data.labelme import LabelMeRecord, layout_help, read_image, scan_split
-from benchbench.data.problems import BadInputError, Problem
+from benchbench.core.problems import BadInputError, Problem
 
 
 class LabelMeStills(Dataset):

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Iterator
 
-from benchbench.contracts import Dataset, PluginConfig, Sample
+from benchbench.core.contracts import Dataset, PluginConfig, Sample
 from benchbench.data.sequence_layout import scan_sequences, sequence_samples
 from benchbench.data.synthetic.sequence_gen import generate_sequence, sequences_root
 from benchbench.data.synthetic.sequences import SEQUENCES, SequencesSpec

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from typing import Iterator
 
-from benchbench.contracts import Dataset, PluginConfig, Sample
+from benchbench.core.contracts import Dataset, PluginConfig, Sample
 from benchbench.data.synthetic.stills import StillsSpec, generate_stills
 from benchbench.data.synthetic.swing import generate_swing
 from benchbench_plugins.datasets.labelme import LabelMeStills

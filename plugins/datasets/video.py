@@ -8,8 +8,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterator
 
-from benchbench.contracts import Dataset, PluginConfig, Sample, SampleMeta
-from benchbench.data.problems import BadInputError, Problem, raise_if_any
+from benchbench.core.contracts import Dataset, PluginConfig, Sample, SampleMeta
+from benchbench.core.problems import BadInputError, Problem, raise_if_any
 from benchbench.data.video import VideoError, VideoInfo, iter_video, probe_video
 
 

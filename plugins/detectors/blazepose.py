@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 from benchbench.nn.blazepose import REGRESSION_WIDTH, BlazePose
 from benchbench.nn.detector import LearnedDetectorConfig, TorchPointDetector
@@ -20,4 +21,5 @@ class BlazePoseDetector(TorchPointDetector):
 
     network_class = BlazePose
     objective = "blazepose"
+    shipped_weights = Path(__file__).resolve().parent / "weights" / "blazepose.pt"
     train_estimate = "about 1.5 h"

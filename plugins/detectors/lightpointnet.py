@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 from benchbench.nn.detector import LearnedDetectorConfig, TorchPointDetector
 from benchbench.nn.lightpointnet import LightPointNet
@@ -18,4 +19,5 @@ class LightPointNetDetector(TorchPointDetector):
 
     network_class = LightPointNet
     objective = "integral"
+    shipped_weights = Path(__file__).resolve().parent / "weights" / "lightpointnet.pt"
     train_estimate = "about 20 min"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 from benchbench.nn.detector import LearnedDetectorConfig, TorchPointDetector
 from benchbench.nn.poseresnet import PoseResNet
@@ -18,4 +19,5 @@ class PoseResNetDetector(TorchPointDetector):
 
     network_class = PoseResNet
     objective = "heatmap"
+    shipped_weights = Path(__file__).resolve().parent / "weights" / "poseresnet.pt"
     train_estimate = "about 1 h"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 from benchbench.nn.detector import LearnedDetectorConfig, TorchPointDetector
 from benchbench.nn.receptionnet import DECONV_WIDTH, ReceptionNet
@@ -20,4 +21,5 @@ class ReceptionNetDetector(TorchPointDetector):
 
     network_class = ReceptionNet
     objective = "integral"
+    shipped_weights = Path(__file__).resolve().parent / "weights" / "receptionnet.pt"
     train_estimate = "about 25 min"

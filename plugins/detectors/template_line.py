@@ -31,8 +31,8 @@ from typing import ClassVar, Sequence
 import cv2
 import numpy as np
 
-from benchbench.contracts import Detector, PluginConfig, Sample
-from benchbench.keypoints import CROP_SIZE
+from benchbench.core.contracts import Detector, PluginConfig, Sample
+from benchbench.core.keypoints import CROP_SIZE
 from benchbench_plugins.roi.boxes import centred_box, frame_wh, keypoint_centre
 
 

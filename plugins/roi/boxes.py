@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from benchbench.contracts import Box, Sample
+from benchbench.core.contracts import Box, Sample
 
 
 def centred_box(cx: float, cy: float, frame_wh: tuple[int, int], size: int) -> Box:

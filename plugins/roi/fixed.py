@@ -5,19 +5,18 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Sequence
 
-from benchbench.contracts import Box, PluginConfig, RoiLocator, Sample
+from benchbench.core.contracts import Box, RoiConfig, RoiLocator, Sample
 
 
 class FixedRoI(RoiLocator):
     """Always the configured box; where a sequence's meta gives its RoI (meta.roi_box) and use_meta is on, that one."""
 
     @dataclass
-    class Config(PluginConfig):
+    class Config(RoiConfig):
         box: list[int] = field(default_factory=lambda: [832, 562, 256, 256])
         """(x, y, w, h) in full-frame pixels; the default is the bottom centre quarter of a 1920×1080 frame."""
         use_meta: bool = True
         """Take the box from the first calibration frame's meta.roi_box when it has one."""
-        calibration_frames: int = 1
 
     def __init__(self, config: "FixedRoI.Config") -> None:
         super().__init__(config)

@@ -7,8 +7,8 @@ from typing import Sequence
 
 import numpy as np
 
-from benchbench.contracts import Box, PluginConfig, RoiLocator, Sample
-from benchbench.keypoints import CROP_SIZE
+from benchbench.core.contracts import Box, RoiConfig, RoiLocator, Sample
+from benchbench.core.keypoints import CROP_SIZE
 from benchbench_plugins.roi.boxes import centred_box, frame_wh, keypoint_centre
 
 
@@ -22,10 +22,8 @@ class GroundTruthRoI(RoiLocator):
     """
 
     @dataclass
-    class Config(PluginConfig):
+    class Config(RoiConfig):
         crop_size: int = CROP_SIZE
-        calibration_frames: int = 1
-        """How many first frames of a sequence calibrate() sees (the runner reads this)."""
 
     def __init__(self, config: "GroundTruthRoI.Config") -> None:
         super().__init__(config)

@@ -10,8 +10,8 @@ from typing import Sequence
 import numpy as np
 import torch
 
-from benchbench.contracts import Box, PluginConfig, RoiLocator, Sample
-from benchbench.keypoints import CROP_SIZE
+from benchbench.core.contracts import Box, RoiConfig, RoiLocator, Sample
+from benchbench.core.keypoints import CROP_SIZE
 from benchbench.nn.yolov3_tiny import INPUT_SIZE, YoloV3Tiny, decode, nms, resize_frame
 from benchbench_plugins.roi.boxes import centred_box, frame_wh
 
@@ -28,9 +28,9 @@ class YoloV3TinyRoI(RoiLocator):
     """
 
     @dataclass
-    class Config(PluginConfig):
+    class Config(RoiConfig):
         weights: str = ""
-        """fp16/fp32 checkpoint from benchbench.train_roi; '' = the shipped plugins/roi/weights/yolov3_tiny.pt."""
+        """fp16/fp32 checkpoint from benchbench.train.roi; '' = the shipped plugins/roi/weights/yolov3_tiny.pt."""
         score_threshold: float = 0.25
         """Objectness × class score below which a candidate is dropped."""
         nms_iou: float = 0.45
@@ -63,8 +63,8 @@ class YoloV3TinyRoI(RoiLocator):
         if self.model is None:
             path = self.weights_path()
             if not path.exists():
-                raise FileNotFoundError(f"yolov3_tiny RoI: no weights at {path}; train with python -m benchbench.train_roi")
-            checkpoint = torch.load(path, map_location="cpu", weights_only=False)
+                raise FileNotFoundError(f"yolov3_tiny RoI: no weights at {path}; train with python -m benchbench.train.roi")
+            checkpoint = torch.load(path, map_location="cpu", weights_only=True)
             model = YoloV3Tiny()
             model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in checkpoint["state_dict"].items()})
             self.use_network(model, torch.tensor(checkpoint["anchors"], dtype=torch.float32))

@@ -24,8 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from benchbench.contracts import Calibration, PluginConfig, Tracker, TrackStep
-from benchbench.metrics.plausibility import (
+from benchbench.core.contracts import Calibration, PluginConfig, Tracker, TrackStep
+from benchbench.core.plausibility import (
     ACCEPTED,
     NONFINITE_CHECK,
     REACQUIRED_CHECK,

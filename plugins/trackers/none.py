@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from benchbench.contracts import Calibration, PluginConfig, Tracker, TrackStep
-from benchbench.keypoints import as_keypoints
+from benchbench.core.contracts import Calibration, PluginConfig, Tracker, TrackStep
+from benchbench.core.keypoints import as_keypoints
 
 
 class NoTracker(Tracker):

@@ -1,6 +1,6 @@
 """The `rule_engine` tracker: the paper's Step 3 (Sect. 3.3, Tab. 3).
 
-Each frame's detection is checked against the five rules of Tab. 3 (benchbench.metrics.plausibility,
+Each frame's detection is checked against the five rules of Tab. 3 (benchbench.core.plausibility,
 where the readings of the table are written down): accepted below TH1, corrected to the mean of the
 previous and current points between TH1 and TH0 (rules 1–3), inherited from the previous frame
 beyond TH0 (any rule). A chain of `reacquire_frames` rejected detections that break only the
@@ -14,8 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from benchbench.contracts import Calibration, PluginConfig, Tracker, TrackStep
-from benchbench.metrics.plausibility import PlausibilityConfig, RuleEngine
+from benchbench.core.contracts import Calibration, PluginConfig, Tracker, TrackStep
+from benchbench.core.plausibility import PlausibilityConfig, RuleEngine
 
 
 class RuleEngineTracker(Tracker):

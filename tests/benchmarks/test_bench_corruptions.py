@@ -12,8 +12,8 @@ import cv2
 import numpy as np
 import pytest
 
-from benchbench.config import build_plugin
-from benchbench.scene_sketch import sketch_wheel_rail
+from benchbench.core.config import build_plugin
+from benchbench.plots.scene_sketch import sketch_wheel_rail
 from benchbench_plugins.corruptions.mixed import PHOTOMETRIC
 
 NAMES = ("none",) + PHOTOMETRIC + ("hflip", "rotation", "perspective", "random_crop", "mixed")

@@ -21,12 +21,11 @@ import cv2
 import numpy as np
 import pytest
 
-from benchbench.config import build_plugin
-from benchbench.contracts import Calibration, Predictor
-from benchbench.speed import pipeline_fps
+from benchbench.core.config import build_plugin
+from benchbench.core.contracts import Calibration, Predictor
+from benchbench.run.speed import pipeline_fps
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from tiny_detectors import lightpointnet_detector, sketches  # noqa: E402
+from support.tiny_detectors import lightpointnet_detector, sketches  # noqa: E402
 
 CAMERA_FPS = 30.0
 FRAME_SIZE = (1920, 1080)

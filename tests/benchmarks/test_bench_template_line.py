@@ -7,10 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from benchbench.config import build_plugin
+from benchbench.core.config import build_plugin
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from drawn_rois import sequence, stills  # noqa: E402
+from support.drawn_rois import sequence, stills  # noqa: E402
 
 
 def test_template_line_stills_batch16(benchmark) -> None:

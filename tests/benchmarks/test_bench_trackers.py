@@ -8,11 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from benchbench.config import build_plugin
-from benchbench.contracts import Calibration
+from benchbench.core.config import build_plugin
+from benchbench.core.contracts import Calibration
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from planted_trajectories import plant  # noqa: E402
+from support.planted_trajectories import plant  # noqa: E402
 
 BUDGET_US = 50.0
 

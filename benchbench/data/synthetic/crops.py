@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from benchbench.keypoints import CROP_SIZE
+from benchbench.core.keypoints import CROP_SIZE
 
 Box = tuple[int, int, int, int]
 

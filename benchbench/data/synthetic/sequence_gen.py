@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from benchbench.data.cache import cache_root, generation_lock, params_hash
+from benchbench.core import paths
+from benchbench.data.cache import generation_lock, params_hash
 from benchbench.data.sequence_layout import META, SequenceWriter, gt_row
 from benchbench.data.synthetic.sequences import SequencePlan, SequencesSpec, plan_sequence
 from benchbench.data.workers import render_parallel
@@ -25,7 +26,7 @@ def sequences_root(spec: SequencesSpec, cache_dir: str | Path | None = None) -> 
     """The cache folder holding one subfolder per named sequence of this spec."""
     key = {**dataclasses.asdict(spec), "version": GENERATOR_VERSION}
     key.pop("names")
-    return cache_root(cache_dir) / "synthetic" / f"sequences-{params_hash(key)}"
+    return paths.cache_dir(cache_dir) / "synthetic" / f"sequences-{params_hash(key)}"
 
 
 def _plan(spec: SequencesSpec, name: str) -> SequencePlan:

@@ -10,7 +10,8 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from benchbench.data.cache import cache_root, generation_lock, is_complete, params_hash, publish
+from benchbench.core import paths
+from benchbench.data.cache import generation_lock, is_complete, params_hash, publish
 from benchbench.data.labelme import write_sample
 from benchbench.data.synthetic.crops import centred_box, crop_boxes
 from benchbench.data.synthetic.params import BACKGROUNDS
@@ -18,7 +19,7 @@ from benchbench.data.synthetic.sampling import sample_scene
 from benchbench.data.synthetic.render import frame_keypoints, lateral_mm_per_px, render
 from benchbench.data.synthetic.scene import build_scene
 from benchbench.data.workers import render_parallel
-from benchbench.keypoints import crop_offset
+from benchbench.core.keypoints import crop_offset
 
 GENERATOR_VERSION = "stills-4"
 """Bump when the look of the rendered stills changes: it is part of the cache key."""
@@ -43,7 +44,7 @@ class StillsSpec:
 
     def folder(self, cache_dir: str | Path | None = None) -> Path:
         """The cache folder of this set: <cache>/synthetic/<hash>."""
-        return cache_root(cache_dir) / "synthetic" / f"stills-{params_hash(self.key())}"
+        return paths.cache_dir(cache_dir) / "synthetic" / f"stills-{params_hash(self.key())}"
 
 
 def crop_splits(spec: StillsSpec) -> list[str]:

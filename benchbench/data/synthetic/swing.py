@@ -24,7 +24,7 @@ from benchbench.data.synthetic.sampling import sample_scene
 from benchbench.data.synthetic.scene import build_scene
 from benchbench.data.synthetic.stills import GENERATOR_VERSION, SPLITS, StillsSpec, crop_splits, scene_rng
 from benchbench.data.workers import render_parallel
-from benchbench.keypoints import crop_offset
+from benchbench.core.keypoints import crop_offset
 
 SWING_MARGIN_MM = 0.5
 """The positions stop this far short of both ends of the play (flange on the gauge face, far end)."""

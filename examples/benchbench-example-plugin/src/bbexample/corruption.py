@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from benchbench.contracts import Corruption, CorruptionConfig
+from benchbench.core.contracts import Corruption, CorruptionConfig
 
 
 @dataclass

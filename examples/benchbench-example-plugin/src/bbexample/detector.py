@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from benchbench.contracts import Detector, PluginConfig
+from benchbench.core.contracts import Detector, PluginConfig
 
 
 @dataclass

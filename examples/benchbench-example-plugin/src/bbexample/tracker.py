@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from benchbench.contracts import Calibration, PluginConfig, Tracker, TrackStep
+from benchbench.core.contracts import Calibration, PluginConfig, Tracker, TrackStep
 
 
 @dataclass

@@ -1,0 +1,1 @@
+"""The torch-free kernel every stage shares: contracts, registry, config, keypoints, frames, plausibility rules, paths."""

@@ -1,0 +1,93 @@
+"""Hydra configuration: the run schema and every plugin's defaults in the ConfigStore."""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass, field
+from typing import Any
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING, DictConfig, OmegaConf
+
+from benchbench.core.contracts import Plugin
+from benchbench.core.registry import AXES, LoadedPlugin, PluginError, load_plugins
+
+
+@dataclass
+class OutputConfig:
+    """Where a run writes and what extra files it produces."""
+
+    dir: str = "results"
+    """Records go to <dir>/records/<key>.json, per-run folders to <dir>/runs/."""
+    video: bool = False
+    """Also write a video of the RoI with the tracked points drawn (sequences)."""
+    summary: bool = True
+    """Print a summary table at the end of the run."""
+
+
+@dataclass
+class SpeedConfig:
+    """How the run measures the speed of its detector."""
+
+    enabled: bool = True
+    warmup: int = 5
+    repeats: int = 30
+    batch: int = 16
+
+
+@dataclass
+class RunSchema:
+    """Top-level keys of a run; each axis holds the chosen plugin's config (its `name` and options)."""
+
+    dataset: Any = MISSING
+    corruption: Any = MISSING
+    roi: Any = MISSING
+    detector: Any = MISSING
+    backend: Any = MISSING
+    tracker: Any = MISSING
+
+    seed: int = 0
+    force: bool = False
+    """Rerun even if an ok record with the same key exists."""
+    batch_size: int = 16
+    """Images per detector call."""
+    limit: int | None = None
+    """Use only the first N samples of the dataset (quick looks, tests)."""
+    output: OutputConfig = field(default_factory=OutputConfig)
+    speed: SpeedConfig = field(default_factory=SpeedConfig)
+
+
+def plugin_node(loaded: LoadedPlugin) -> DictConfig:
+    """A plugin's defaults as a typed config node with its entry-point name filled in."""
+    assert loaded.cls is not None
+    node = OmegaConf.structured(loaded.cls.Config)
+    node.name = loaded.ref.name
+    return node
+
+
+def register_configs(warn: bool = True) -> list[LoadedPlugin]:
+    """Store the run schema and the defaults of every loadable plugin in Hydra's ConfigStore."""
+    store = ConfigStore.instance()
+    store.store(name="benchbench_schema", node=RunSchema)
+    loaded = load_plugins()
+    for plugin in loaded:
+        if plugin.cls is None:
+            if warn:
+                print(f"benchbench: {plugin.ref.describe()} failed to load: {plugin.error}", file=sys.stderr)
+            continue
+        store.store(group=plugin.ref.axis, name=plugin.ref.name, node=plugin_node(plugin))
+    return loaded
+
+
+def build_plugin(axis: str, cfg: DictConfig | dict[str, Any]) -> Plugin:
+    """Instantiate the plugin a config node names, with that node as its typed config."""
+    from benchbench.core.registry import get_plugin_class
+
+    node = cfg if isinstance(cfg, DictConfig) else OmegaConf.create(cfg)
+    name = node.get("name")
+    if not name:
+        raise PluginError(f"{axis} config has no 'name'; choose one with {axis}=<name>")
+    cls = get_plugin_class(axis, name)
+    typed = OmegaConf.merge(OmegaConf.structured(cls.Config), node)
+    return cls(OmegaConf.to_object(typed))
+

@@ -1,0 +1,232 @@
+"""The contracts between the stages: dataset → corruption → [RoI] → detector → tracker.
+
+Every plugin is a class registered under an entry point. It carries its defaults as a
+dataclass `Config` (a subclass of PluginConfig) and is built as `cls(config)`. The core only
+knows these base classes, never a plugin module.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable, ClassVar, Iterator, Literal, Sequence
+
+import numpy as np
+
+
+@dataclass
+class PluginConfig:
+    """Fields every plugin config has; `name` is filled in by the registry with the entry-point name."""
+
+    name: str = ""
+
+
+class Plugin:
+    """Base of every plugin: holds its resolved config."""
+
+    Config: ClassVar[type[PluginConfig]] = PluginConfig
+
+    def __init__(self, config: PluginConfig) -> None:
+        self.config = config
+
+    def fingerprint(self) -> str:
+        """Content hash of what this plugin brings beyond its config (data, weights); '' if nothing."""
+        return ""
+
+
+# --- dataset ---------------------------------------------------------------------------------
+
+@dataclass
+class SampleMeta:
+    """Where a sample comes from and how to measure on it."""
+
+    source: str
+    mm_per_px: float
+    sequence: str | None = None
+    frame: int = 0
+    time_s: float = 0.0
+    fps: float | None = None
+    roi_box: tuple[int, int, int, int] | None = None
+    """(x, y, w, h) of the RoI in the full frame, where the dataset knows it."""
+    corner_case: str | None = None
+    """Label of the marked corner-case interval this frame lies in (sequences), else None."""
+    group: str | None = None
+    """Stills showing one scene with only the wheel moved (a swing set) share a group; the
+    displacement gain of stills is measured within groups."""
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class Sample:
+    """One image with its keypoints (None when unlabelled) and meta."""
+
+    image: np.ndarray
+    keypoints: np.ndarray | None
+    meta: SampleMeta
+
+
+class Dataset(Plugin):
+    """A finite, ordered source of samples; frames of one sequence come in order."""
+
+    def __len__(self) -> int:
+        raise NotImplementedError
+
+    def __iter__(self) -> Iterator[Sample]:
+        raise NotImplementedError
+
+
+# --- corruption -------------------------------------------------------------------------------
+
+@dataclass
+class CorruptionConfig(PluginConfig):
+    """Defaults shared by corruptions: the severity 1..5 of ImageNet-C."""
+
+    severity: int = 3
+
+
+class Corruption(Plugin):
+    """(image, severity, rng, keypoints) -> (image, keypoints); photometric ones keep the keypoints."""
+
+    Config: ClassVar[type[PluginConfig]] = CorruptionConfig
+    geometric: ClassVar[bool] = False
+    """True where the corruption moves keypoints (flip, rotation, perspective, crop)."""
+
+    def __call__(
+        self,
+        image: np.ndarray,
+        severity: int,
+        rng: np.random.Generator,
+        keypoints: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        raise NotImplementedError
+
+
+# --- RoI calibration --------------------------------------------------------------------------
+
+Box = tuple[int, int, int, int]
+"""(x, y, w, h) of a box in pixels of the full frame."""
+
+
+@dataclass
+class RoiConfig(PluginConfig):
+    """Defaults shared by RoI locators."""
+
+    calibration_frames: int = 1
+    """How many first frames of a sequence the runner passes to calibrate()."""
+
+
+class RoiLocator(Plugin):
+    """Finds the wheel–rail contact area on full frames and gives the crop box the detector sees."""
+
+    Config: ClassVar[type[PluginConfig]] = RoiConfig
+
+    def calibrate(self, samples: Sequence[Sample]) -> None:
+        """Learn what is needed from the first samples of a sequence (default: nothing)."""
+
+    def box(self, sample: Sample) -> Box:
+        """The RoI box of one full-frame sample."""
+        raise NotImplementedError
+
+
+# --- detector --------------------------------------------------------------------------------
+
+class Detector(Plugin):
+    """predict(images N×H×W×3 uint8 RGB) -> N×3×2 float32 points in pixels of those images."""
+
+    input_size: ClassVar[tuple[int, int] | None] = None
+    """(width, height) the detector works at (images of other sizes are resized); None: any size."""
+    fit_split: ClassVar[str | None] = None
+    """The dataset split the runner passes to fit() before predicting; None: fit() is not called."""
+
+    def fit(self, samples: Sequence[Sample]) -> None:
+        """Take what the detector needs from labelled training samples (default: nothing).
+
+        The runner calls it with the dataset's `fit_split` split where the detector class sets
+        `fit_split` (e.g. "train") and the dataset has splits.
+        """
+
+    def begin_sequence(self, samples: Sequence[Sample]) -> None:
+        """Calibrate on the first (RoI-cropped) frames of a sequence before its frames are predicted (default: nothing)."""
+
+    def predict(self, images: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def complexity(self) -> dict[str, float]:
+        """params / macs / flops per image of a detector without a network; empty where not applicable.
+
+        A LearnedDetector's are counted on its network (benchbench.nn.complexity.detector_complexity).
+        """
+        return {}
+
+
+class MissingWeights(RuntimeError):
+    """A learned detector asked for without any weights; the message says how to train it."""
+
+
+class LearnedDetector(Detector):
+    """A detector backed by a torch.nn.Module whose forward includes the decoding to points.
+
+    network(): eval-mode module, forward(float32 N×3×H×W from preprocess) -> N×3×2 points in
+    input pixels, so an exported graph returns points on every backend.
+    """
+
+    input_size: ClassVar[tuple[int, int] | None] = (256, 256)
+
+    def network(self) -> Any:
+        raise NotImplementedError
+
+    def preprocess(self, images: np.ndarray) -> np.ndarray:
+        """uint8 N×H×W×3 RGB -> float32 N×3×H×W network input."""
+        raise NotImplementedError
+
+
+# --- backend ---------------------------------------------------------------------------------
+
+class BackendUnavailable(RuntimeError):
+    """This backend cannot run here (no device, package missing); the message says why."""
+
+
+Predictor = Callable[[np.ndarray], np.ndarray]
+"""float32 N×3×H×W network input -> float32 N×3×2 points."""
+
+
+class Backend(Plugin):
+    """Runs a learned detector's network: pytorch, onnxruntime, tensorrt."""
+
+    def prepare(self, detector: LearnedDetector) -> Predictor:
+        """A function running the detector's network on this backend; raises BackendUnavailable."""
+        raise NotImplementedError
+
+
+# --- tracker ---------------------------------------------------------------------------------
+
+Verdict = Literal["accepted", "corrected", "inherited"]
+VERDICTS: tuple[str, ...] = ("accepted", "corrected", "inherited")
+
+
+@dataclass
+class Calibration:
+    """What a tracker knows of a sequence before its first frame."""
+
+    mm_per_px: float
+    fps: float = 30.0
+    reference: np.ndarray | None = None
+    """Reference keypoints (3, 2) from calibration, e.g. for y_ref; None: take the first frame."""
+
+
+@dataclass
+class TrackStep:
+    """A tracker's answer for one frame."""
+
+    points: np.ndarray
+    verdict: Verdict
+    fired_rules: tuple[str, ...] = ()
+
+
+class Tracker(Plugin):
+    """reset(calibration) once per sequence, then update(points, t) per frame."""
+
+    def reset(self, calibration: Calibration) -> None:
+        raise NotImplementedError
+
+    def update(self, points: np.ndarray, t: float) -> TrackStep:
+        raise NotImplementedError

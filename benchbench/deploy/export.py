@@ -1,0 +1,82 @@
+"""ONNX export of a learned detector's network (decode included), cached by a hash of its weights.
+
+The exported graph takes `input` (float32 N×3×H×W, as preprocess() gives it; N is dynamic) and
+returns `points` (float32 N×3×2 pixels), so ONNX Runtime and TensorRT return points as PyTorch does.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import inspect
+import warnings
+from pathlib import Path
+
+import torch
+from torch import nn
+
+from benchbench.core.paths import atomic_path, cache_dir
+
+INPUT_NAME = "input"
+OUTPUT_NAME = "points"
+DEFAULT_OPSET = 17
+
+
+def source_files(network: nn.Module) -> list[Path]:
+    """The source files defining the classes of a network's modules (their forward code), sorted."""
+    files = set()
+    for module in network.modules():
+        try:
+            files.add(Path(inspect.getsourcefile(type(module)) or ""))
+        except TypeError:  # classes defined without a file (built-ins)
+            continue
+    return sorted(f for f in files if f.is_file())
+
+
+def network_hash(network: nn.Module) -> str:
+    """Hex sha256 of a network's class, structure, the code of its modules, torch's version and every tensor."""
+    digest = hashlib.sha256()
+    cls = type(network)
+    digest.update(f"{cls.__module__}.{cls.__qualname__}\n{network!r}\ntorch {torch.__version__}\n".encode())
+    # the forward code (a decode, a rewrite) changes the exported graph without changing any weight
+    for path in source_files(network):
+        digest.update(path.read_bytes())
+    for name, tensor in network.state_dict().items():
+        value = tensor.detach().cpu().contiguous()
+        digest.update(f"{name}:{value.dtype}:{tuple(value.shape)}\n".encode())
+        digest.update(value.reshape(-1).view(torch.uint8).numpy().tobytes())
+    return digest.hexdigest()
+
+
+def onnx_path(network: nn.Module, input_size: tuple[int, int], opset: int = DEFAULT_OPSET) -> Path:
+    """Where the export of this network (by weights hash), input size and opset is cached."""
+    width, height = input_size
+    name = f"{type(network).__name__}-{network_hash(network)[:16]}-{width}x{height}-opset{opset}.onnx"
+    return cache_dir() / "onnx" / name
+
+
+def export_onnx(network: nn.Module, input_size: tuple[int, int] = (256, 256), opset: int = DEFAULT_OPSET) -> Path:
+    """The ONNX file of an eval-mode network taking N×3×H×W (input_size is W, H); exported once per weights hash."""
+    target = onnx_path(network, input_size, opset)
+    if target.exists():
+        return target
+    width, height = input_size
+    example = torch.zeros(1, 3, height, width)
+    was_training = network.training
+    try:
+        network.eval()
+        with warnings.catch_warnings(), atomic_path(target) as tmp:
+            # the TorchScript exporter is deprecated in favour of dynamo, which needs onnxscript (not a dependency)
+            warnings.simplefilter("ignore")
+            torch.onnx.export(
+                network,
+                (example,),
+                str(tmp),
+                dynamo=False,
+                input_names=[INPUT_NAME],
+                output_names=[OUTPUT_NAME],
+                dynamic_axes={INPUT_NAME: {0: "batch"}, OUTPUT_NAME: {0: "batch"}},
+                opset_version=opset,
+            )
+    finally:
+        network.train(was_training)
+    return target

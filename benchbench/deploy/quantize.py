@@ -1,0 +1,167 @@
+"""Static int8 quantisation of an exported network with ONNX Runtime, calibrated on training images.
+
+The quantised model is cached beside the fp32 export, keyed by the fp32 file's hash, the
+quantisation settings and the calibration data's fingerprint, so a sweep calibrates once.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import io
+import json
+import os
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterator
+
+import cv2
+import numpy as np
+
+from benchbench.nn.checkpoints import file_sha256
+from benchbench.core.contracts import Dataset, LearnedDetector, Sample
+from benchbench.core.paths import atomic_path
+from benchbench.deploy.export import INPUT_NAME
+
+FORMATS: tuple[str, ...] = ("qdq", "qoperator")
+METHODS: tuple[str, ...] = ("minmax", "entropy", "percentile")
+ACTIVATIONS: tuple[str, ...] = ("uint8", "int8")
+
+
+@dataclass(frozen=True)
+class QuantSettings:
+    """How to quantise: format, granularity, which op types, calibration method, activation type."""
+
+    format: str = "qdq"
+    """qdq (QuantizeLinear/DequantizeLinear pairs, fused by ORT) or qoperator (QLinearConv etc.)."""
+    per_channel: bool = True
+    ops: tuple[str, ...] = ("Conv", "ConvTranspose", "Gemm", "MatMul")
+    """Op types to quantise; the decode (softmax, weighted sums) always stays float."""
+    method: str = "minmax"
+    activation: str = "uint8"
+    """uint8 (asymmetric, ORT CPU's u8s8 kernels) or int8 (TensorRT wants int8)."""
+    symmetric: bool = False
+    """Symmetric activation ranges (zero point 0), as TensorRT's explicit quantisation needs."""
+    float_output_layer: bool = True
+    """Keep the last quantisable layer (the heatmap logits before the soft-argmax, or the regression
+    output) in float: 8-bit logits move the soft-argmax by pixels, and the layer costs little."""
+
+    def check(self) -> None:
+        """Raise ValueError naming the bad field and the allowed values."""
+        for name, value, allowed in (("format", self.format, FORMATS), ("method", self.method, METHODS),
+                                     ("activation", self.activation, ACTIVATIONS)):
+            if value not in allowed:
+                raise ValueError(f"quantisation {name} {value!r} is not one of {', '.join(allowed)}")
+
+
+@dataclass
+class CalibrationData:
+    """Network inputs for calibration, identified by `key` and loaded only when needed."""
+
+    key: str
+    load: Callable[[], np.ndarray] = field(repr=False)
+
+
+def detector_input(detector: LearnedDetector, sample: Sample) -> np.ndarray:
+    """One sample as the detector sees it: its RoI crop where known, resized to the input size, uint8."""
+    image = sample.image
+    width, height = detector.input_size
+    box = sample.meta.roi_box
+    if image.shape[:2] != (height, width) and box is not None:
+        x, y, w, h = box
+        image = image[y : y + h, x : x + w]
+    if image.shape[:2] != (height, width):
+        image = cv2.resize(image, (width, height), interpolation=cv2.INTER_AREA)
+    return image
+
+
+def spread(dataset: Dataset, count: int) -> Iterator[Sample]:
+    """`count` samples spread evenly over the dataset (all of them if it is smaller)."""
+    step = max(1, len(dataset) // max(1, count))
+    for index, sample in enumerate(dataset):
+        if index % step == 0 and index // step < count:
+            yield sample
+
+
+def calibration_data(detector: LearnedDetector, dataset: Dataset, count: int) -> CalibrationData:
+    """`count` images of a (training) dataset, preprocessed for the detector, keyed by the data's fingerprint."""
+    if len(dataset) == 0:
+        raise ValueError(f"calibration dataset {dataset.config.name!r} has no samples")
+    key = json.dumps({"dataset": asdict(dataset.config), "fingerprint": dataset.fingerprint(), "count": count,
+                      "detector": type(detector).__name__, "input_size": list(detector.input_size)},
+                     sort_keys=True, default=str)
+
+    def load() -> np.ndarray:
+        images = np.stack([detector_input(detector, s) for s in spread(dataset, count)])
+        return np.ascontiguousarray(detector.preprocess(images), dtype=np.float32)
+
+    return CalibrationData(key=key, load=load)
+
+
+class _Reader:
+    """ONNX Runtime's CalibrationDataReader protocol over an array of inputs, one image per call."""
+
+    def __init__(self, inputs: np.ndarray) -> None:
+        self.inputs = inputs
+        self.index = 0
+
+    def get_next(self) -> dict[str, np.ndarray] | None:
+        if self.index >= len(self.inputs):
+            return None
+        self.index += 1
+        return {INPUT_NAME: self.inputs[self.index - 1 : self.index]}
+
+    def rewind(self) -> None:
+        self.index = 0
+
+
+def output_layers(model: Path, ops: tuple[str, ...]) -> list[str]:
+    """Names of the last node of one of `ops` in the graph's (topological) order, as a list (empty if none)."""
+    import onnx
+
+    nodes = [node for node in onnx.load(str(model), load_external_data=False).graph.node if node.op_type in ops]
+    return [nodes[-1].name] if nodes else []
+
+
+def quantized_path(model: Path, settings: QuantSettings, calibration: CalibrationData) -> Path:
+    """Where the int8 model of one fp32 model, settings and calibration data is cached."""
+    blob = json.dumps({"model": file_sha256(model), "settings": asdict(settings), "calibration": calibration.key},
+                      sort_keys=True)
+    digest = hashlib.sha256(blob.encode()).hexdigest()[:16]
+    return model.with_name(f"{model.stem}-int8-{settings.format}-{digest}.onnx")
+
+
+def quantize_int8(model: Path, settings: QuantSettings, calibration: CalibrationData) -> Path:
+    """The statically quantised int8 model of an fp32 ONNX model, calibrated once and cached."""
+    settings.check()
+    target = quantized_path(model, settings, calibration)
+    if target.exists():
+        return target
+    from onnxruntime.quantization import CalibrationMethod, QuantFormat, QuantType, quantize_static
+    from onnxruntime.quantization.shape_inference import quant_pre_process
+
+    method = {"minmax": CalibrationMethod.MinMax, "entropy": CalibrationMethod.Entropy,
+              "percentile": CalibrationMethod.Percentile}[settings.method]
+    activation = QuantType.QUInt8 if settings.activation == "uint8" else QuantType.QInt8
+    extra: dict[str, Any] = {"ActivationSymmetric": settings.symmetric, "WeightSymmetric": True}
+    with atomic_path(target) as tmp, contextlib.ExitStack() as scratch:
+        prepared = tmp.with_name(tmp.name + ".pre.onnx")
+        scratch.callback(prepared.unlink, missing_ok=True)
+        # pre-processing (shape inference, graph optimisation) is what ORT recommends before quantising;
+        # it prints its progress, which is noise in a sweep
+        with contextlib.redirect_stdout(io.StringIO()):
+            quant_pre_process(str(model), str(prepared))
+            quantize_static(
+                str(prepared),
+                str(tmp),
+                _Reader(calibration.load()),
+                quant_format=QuantFormat.QDQ if settings.format == "qdq" else QuantFormat.QOperator,
+                op_types_to_quantize=list(settings.ops),
+                per_channel=settings.per_channel,
+                activation_type=activation,
+                weight_type=QuantType.QInt8,
+                calibrate_method=method,
+                nodes_to_exclude=output_layers(prepared, settings.ops) if settings.float_output_layer else None,
+                extra_options=extra,
+            )
+    return target

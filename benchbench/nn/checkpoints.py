@@ -1,0 +1,158 @@
+"""Saving and loading trained networks with the metadata that says what they are.
+
+A checkpoint is one torch file holding {"meta": CheckpointMeta as a dict, "state_dict": ...}
+and, for the training's own resume file, the optimiser, scheduler and RNG states. Loading
+checks that the checkpoint was made for the same network class and input shape, and refuses
+it with a message naming both otherwise.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch import nn
+from benchbench.core.paths import atomic_path
+
+FORMAT_VERSION = 1
+
+
+class CheckpointMismatch(ValueError):
+    """A checkpoint made for another network or input shape than the one loading it."""
+
+
+@dataclass
+class CheckpointMeta:
+    """What a checkpoint is: which detector, network and data made it, and how well it did."""
+
+    detector: str
+    network_class: str
+    input_shape: tuple[int, int, int]
+    config: dict[str, Any] = field(default_factory=dict)
+    """The detector's config (its Config dataclass as a dict)."""
+    data_fingerprint: str = ""
+    """Content hash of the training and validation data."""
+    epochs: int = 0
+    """Epochs trained when this checkpoint was written."""
+    val_metrics: dict[str, float] = field(default_factory=dict)
+    train: dict[str, Any] = field(default_factory=dict)
+    """The training config (profile, schedule, seed, augmentation) and command."""
+    storage_dtype: str = "float32"
+    format_version: int = FORMAT_VERSION
+
+
+def network_class_name(network: nn.Module) -> str:
+    """'module.ClassName' of a network, as recorded in checkpoints."""
+    cls = type(network)
+    return f"{cls.__module__}.{cls.__qualname__}"
+
+
+def file_sha256(path: str | Path) -> str:
+    """Hex sha256 of a file's bytes."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for chunk in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def _atomic_torch_save(obj: Any, path: Path) -> None:
+    """torch.save to a temporary file beside `path`, then rename, so a reader never sees half a file."""
+    with atomic_path(path) as tmp:
+        torch.save(obj, tmp)
+
+
+def save_checkpoint(path: str | Path, network: nn.Module, meta: CheckpointMeta, half: bool = False,
+                    **state: Any) -> Path:
+    """Write network weights (fp16 storage if `half`) with their metadata, plus any resume `state`."""
+    weights = {
+        k: (v.detach().to(torch.float16) if half and v.is_floating_point() else v.detach()).cpu().clone()
+        for k, v in network.state_dict().items()
+    }
+    meta.storage_dtype = "float16" if half else "float32"
+    meta.network_class = network_class_name(network)
+    payload = {"meta": asdict(meta), "state_dict": weights, **state}
+    target = Path(path)
+    _atomic_torch_save(payload, target)
+    return target
+
+
+def read_checkpoint(path: str | Path) -> dict[str, Any]:
+    """The raw checkpoint dict; a clear error where the file is missing or not a checkpoint."""
+    target = Path(path)
+    if not target.is_file():
+        raise FileNotFoundError(f"checkpoint {target} does not exist")
+    payload = torch.load(target, map_location="cpu", weights_only=False)
+    if not isinstance(payload, dict) or "meta" not in payload or "state_dict" not in payload:
+        raise CheckpointMismatch(f"{target} is not a benchbench checkpoint (no 'meta'/'state_dict')")
+    return payload
+
+
+def checkpoint_meta(payload: dict[str, Any]) -> CheckpointMeta:
+    """The metadata of a checkpoint dict as a CheckpointMeta."""
+    meta = dict(payload["meta"])
+    meta["input_shape"] = tuple(meta["input_shape"])
+    return CheckpointMeta(**meta)
+
+
+def load_into(network: nn.Module, path: str | Path, input_shape: tuple[int, int, int]) -> CheckpointMeta:
+    """Load a checkpoint into `network` (as float32), refusing one of another network class or input shape."""
+    payload = read_checkpoint(path)
+    meta = checkpoint_meta(payload)
+    expected = network_class_name(network)
+    if meta.network_class != expected:
+        raise CheckpointMismatch(
+            f"checkpoint {path} holds a {meta.network_class} (detector {meta.detector!r}), "
+            f"not the {expected} this detector needs"
+        )
+    if tuple(meta.input_shape) != tuple(input_shape):
+        raise CheckpointMismatch(
+            f"checkpoint {path} was trained for input {tuple(meta.input_shape)}, not {tuple(input_shape)}"
+        )
+    reference = network.state_dict()
+    weights = {k: v.to(reference[k].dtype) if k in reference else v for k, v in payload["state_dict"].items()}
+    network.load_state_dict(weights)
+    return meta
+
+
+def export_weights(source: str | Path, target: str | Path, half: bool = True) -> Path:
+    """Copy a checkpoint's weights and metadata (no optimiser state) to `target`, fp16 if `half`."""
+    payload = read_checkpoint(source)
+    weights = {
+        k: (v.to(torch.float16) if half and v.is_floating_point() else v) for k, v in payload["state_dict"].items()
+    }
+    meta = dict(payload["meta"])
+    meta["storage_dtype"] = "float16" if half else meta.get("storage_dtype", "float32")
+    out = Path(target)
+    _atomic_torch_save({"meta": meta, "state_dict": weights}, out)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`show PATH` prints a checkpoint's metadata; `export SRC DST [--fp32]` writes shippable weights."""
+    import argparse
+    import json
+
+    parser = argparse.ArgumentParser(prog="python -m benchbench.nn.checkpoints", description=main.__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    show = sub.add_parser("show", help="print the metadata of a checkpoint")
+    show.add_argument("path")
+    export = sub.add_parser("export", help="weights + metadata only (fp16 unless --fp32), e.g. for plugins/detectors/weights/")
+    export.add_argument("source")
+    export.add_argument("target")
+    export.add_argument("--fp32", action="store_true", help="keep float32 storage")
+    args = parser.parse_args(argv)
+    if args.command == "show":
+        print(json.dumps(read_checkpoint(args.path)["meta"], indent=1, default=str))
+    else:
+        out = export_weights(args.source, args.target, half=not args.fp32)
+        print(f"{out} ({out.stat().st_size / 2**20:.1f} MiB, sha256 {file_sha256(out)})")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,7 @@
+"""python -m benchbench.report FOLDER ...: tables and figures from run records."""
+
+import sys
+
+from benchbench.report.tables import main
+
+sys.exit(main())

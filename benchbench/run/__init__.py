@@ -1,0 +1,1 @@
+"""The runner program (`python -m benchbench`): pipeline loop, records, speed, sweep progress, summary."""

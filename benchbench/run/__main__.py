@@ -1,0 +1,134 @@
+"""python -m benchbench: run the benchmark over the cross-product of its axes (Hydra)."""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from pathlib import Path
+from typing import Any
+
+from benchbench.core.config import register_configs
+from benchbench.core.registry import AXES, LoadedPlugin, PluginError, unknown_name_message
+
+CONF_DIR = Path(importlib.import_module("benchbench_conf").__file__).resolve().parent
+"""conf/ of the project, installed as the package benchbench_conf."""
+
+HELP = """\
+usage: python -m benchbench [AXIS=NAME ...] [KEY=VALUE ...] [-m] [--cfg job] [--help]
+       benchbench [AXIS=NAME ...] ...    (the same; `benchbench report|train|list|data|plots|... ARGS`
+                                          runs the other programs)
+
+Runs point detection and tracking on a dataset and writes one JSON record per run
+(<output.dir>/records/<key>.json) and a run folder with its per-frame predictions
+(<output.dir>/runs/<time>_<detector>_<tracker>_<corruption>/predictions.csv).
+
+Axes (one plugin each; `python -m benchbench.list` shows every installed plugin):
+  dataset=NAME      where the images come from        (default: synthetic_stills)
+  corruption=NAME   what harsh conditions do to them   (default: none)
+  roi=NAME          how full frames are cropped        (default: ground_truth)
+  detector=NAME     finds P_w, P_r1, P_r2 per frame    (default: lightpointnet)
+  backend=NAME      runs a learned detector            (default: pytorch)
+  tracker=NAME      checks and corrects over time      (default: rule_engine)
+Each plugin's own options are AXIS.OPTION=VALUE, e.g. corruption.severity=5.
+
+Run options:
+  seed=0            seed of every random choice (corruptions, data)
+  limit=N           use the first N samples only
+  batch_size=16     images per detector call
+  force=true        rerun even if an ok record with the same key exists (default: skip it)
+  output.dir=DIR    where records and run folders go (default: results)
+  output.video=true also write a video of the tracked points (sequences)
+  speed.enabled=false  skip the latency / throughput measurement
+
+Presets (conf/experiment/, a sweep each; run with -m):
+{presets}
+
+Hydra:
+  -m, --multirun    sweep the cross-product of comma-separated values
+  --cfg job         print the resolved config and exit
+  --hydra-help      Hydra's own options
+  -sc install=bash  shell completion of overrides (eval "$(benchbench -sc install=bash)")
+
+Examples:
+  python -m benchbench detector=lightpointnet corruption=fog corruption.severity=3
+  python -m benchbench -m detector=lightpointnet,template_line corruption=none,mixed
+  python -m benchbench dataset=labelme dataset.root=/data/wheel dataset.split=test
+  python -m benchbench dataset=synthetic_sequences tracker=rule_engine,kalman -m
+  python -m benchbench.report results      # tables from every record under results/
+"""
+
+
+def presets() -> str:
+    """One line per experiment preset: its name and the first comment line of its YAML."""
+    lines = []
+    for path in sorted((CONF_DIR / "experiment").glob("*.yaml")):
+        comments = [line.lstrip("# ").strip() for line in path.read_text().splitlines() if line.startswith("#")]
+        first = next((c for c in comments if c and not c.startswith("@package")), "")
+        lines.append(f"  experiment={path.stem:<8} {first}")
+    return "\n".join(lines)
+
+
+def check_overrides(overrides: list[str], loaded: list[LoadedPlugin]) -> str | None:
+    """One line naming an unknown or broken plugin chosen on the command line, else None."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+
+    try:
+        parsed = OverridesParser.create().parse_overrides([o for o in overrides if not o.startswith("-")])
+    except HydraException:
+        return None  # Hydra reports its own syntax errors
+    for override in parsed:
+        axis = override.key_or_group
+        if axis not in AXES or override.is_delete() or override.package:
+            continue
+        chosen = list(override.sweep_iterator()) if override.is_sweep_override() else [override.value()]
+        plugins = {p.ref.name: p for p in loaded if p.ref.axis == axis}
+        for name in map(str, chosen):
+            if name not in plugins:
+                return unknown_name_message(axis, name, sorted(plugins))
+            if plugins[name].cls is None:
+                return f"{plugins[name].ref.describe()} failed to load: {plugins[name].error}"
+    return None
+
+
+def main() -> int:
+    """Parse the command line, run the runs, and return the exit status."""
+    argv = sys.argv[1:]
+    if "-h" in argv or "--help" in argv:
+        print(HELP.format(presets=presets()))
+        return 0
+    try:
+        loaded = register_configs()
+    except PluginError as exc:
+        print(f"benchbench: {exc}", file=sys.stderr)
+        return 2
+    problem = check_overrides(argv, loaded)
+    if problem:
+        print(f"benchbench: {problem}", file=sys.stderr)
+        return 2
+    # Hydra's parser only takes -m before the overrides; users write it anywhere.
+    multirun = [a for a in argv if a in ("-m", "--multirun")]
+    sys.argv = [sys.argv[0], *multirun[:1], *(a for a in argv if a not in ("-m", "--multirun"))]
+    statuses: list[str] = []
+
+    import hydra
+    from hydra.core.hydra_config import HydraConfig
+    from omegaconf import DictConfig
+
+    from benchbench.run.runner import run
+    from benchbench.run.summary import format_summary
+
+    @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
+    def task(cfg: DictConfig) -> dict[str, Any]:
+        record = run(cfg, Path(HydraConfig.get().runtime.output_dir))
+        statuses.append(record.get("status", "failed"))
+        if cfg.output.summary:
+            print(format_summary(record))
+        return record
+
+    task()
+    return 1 if "failed" in statuses else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,141 @@
+"""Run records: one JSON file per run, keyed by what determines its numbers, written atomically."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import platform
+import subprocess
+from importlib import metadata
+from pathlib import Path
+from typing import Any, Iterable
+from benchbench.core.paths import atomic_path
+
+SCHEMA_VERSION = 1
+STATUSES: tuple[str, ...] = ("ok", "failed", "unavailable")
+
+VOLATILE_KEYS: tuple[str, ...] = ("force", "output")
+"""Top-level config keys that do not change a run's numbers and so stay out of its key."""
+
+
+def run_key(config: dict[str, Any], fingerprints: dict[str, str]) -> str:
+    """Hash of the config (less volatile keys) and the content fingerprints of data and weights."""
+    stable = {k: v for k, v in config.items() if k not in VOLATILE_KEYS}
+    blob = json.dumps({"config": stable, "fingerprints": fingerprints}, sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def records_dir(output_dir: str | Path) -> Path:
+    """Folder holding the records of an output dir."""
+    return Path(output_dir) / "records"
+
+
+def record_path(output_dir: str | Path, key: str) -> Path:
+    """Where the record of a run key lives."""
+    return records_dir(output_dir) / f"{key}.json"
+
+
+def write_record(path: Path, record: dict[str, Any]) -> Path:
+    """Write a record as JSON through a temp file in the same folder and an atomic rename."""
+    if record.get("status") not in STATUSES:
+        raise ValueError(f"record status must be one of {STATUSES}, got {record.get('status')!r}")
+    with atomic_path(path) as tmp, open(tmp, "w") as handle:
+        json.dump(record, handle, indent=2, sort_keys=True, default=_json_default)
+        handle.flush()
+        os.fsync(handle.fileno())
+    return path
+
+
+def _json_default(value: Any) -> Any:
+    """JSON for numpy scalars/arrays and paths; NaN stays NaN (json writes it as NaN)."""
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    return str(value)
+
+
+def read_record(path: Path) -> dict[str, Any]:
+    """Read one record; a clear error names the file if it is not a benchbench record."""
+    try:
+        record = json.loads(Path(path).read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path}: not a readable JSON record ({exc})") from exc
+    if not isinstance(record, dict) or "key" not in record or "status" not in record:
+        raise ValueError(f"{path}: not a benchbench record (expected keys 'key' and 'status')")
+    return record
+
+
+def find_ok_record(output_dir: str | Path, key: str) -> dict[str, Any] | None:
+    """The existing record of a key if it finished ok, else None."""
+    path = record_path(output_dir, key)
+    if not path.exists():
+        return None
+    try:
+        record = read_record(path)
+    except ValueError:
+        return None
+    return record if record.get("status") == "ok" else None
+
+
+def iter_record_files(paths: Iterable[str | Path]) -> list[Path]:
+    """Every *.json record under the given files or folders (recursively), sorted."""
+    found: list[Path] = []
+    for entry in map(Path, paths):
+        if entry.is_dir():
+            found.extend(p for p in entry.rglob("*.json") if not p.name.startswith("."))
+        elif entry.is_file():
+            found.append(entry)
+        else:
+            raise FileNotFoundError(f"{entry}: no such file or folder of records")
+    return sorted(set(found))
+
+
+def environment() -> dict[str, Any]:
+    """Versions, CPU/GPU and git revision of the machine a run ran on."""
+    env: dict[str, Any] = {
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "machine": platform.machine(),
+        "cpu": _cpu_name(),
+        "cpu_count": os.cpu_count(),
+        "git_revision": _git_revision(),
+    }
+    for package in ("benchbench", "torch", "numpy", "opencv-python-headless", "onnxruntime", "hydra-core"):
+        try:
+            env[f"version.{package}"] = metadata.version(package)
+        except metadata.PackageNotFoundError:
+            env[f"version.{package}"] = None
+    try:
+        import torch
+
+        env["torch_threads"] = torch.get_num_threads()
+        env["gpu"] = torch.cuda.get_device_name(0) if torch.cuda.is_available() else None
+    except ImportError:
+        env["gpu"] = None
+    return env
+
+
+def _cpu_name() -> str:
+    """The CPU model name from /proc/cpuinfo, else platform.processor()."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor()
+
+
+def _git_revision() -> str | None:
+    """The git commit of the benchbench source tree, if it is a checkout."""
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            cwd=Path(__file__).resolve().parent,
+            capture_output=True,
+            text=True,
+            timeout=5,
+        )
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    return out.stdout.strip() or None if out.returncode == 0 else None

@@ -1,0 +1,1 @@
+"""The training program (`python -m benchbench.train`): detectors and the RoI network."""

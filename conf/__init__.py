@@ -1,0 +1,1 @@
+"""Hydra configs of benchbench: config.yaml and the experiment presets (installed as benchbench_conf)."""
