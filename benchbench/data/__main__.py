@@ -74,7 +74,7 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--seed", type=int, default=0)
     gen.add_argument("--mm-per-px", type=float, nargs=2, default=[0.6, 1.0], metavar=("MIN", "MAX"))
     gen.add_argument("--backgrounds", nargs="+", default=list(BACKGROUNDS), choices=BACKGROUNDS)
-    gen.add_argument("--cache-dir", type=Path, default=None, help="default: $BENCHBENCH_CACHE, else <repo>/cache")
+    gen.add_argument("--cache-dir", type=Path, default=None, help="default: $BENCHBENCH_CACHE, else ~/.cache/benchbench")
     gen.add_argument("--workers", type=int, default=0, help="processes (0: one per core)")
     gen.set_defaults(func=_generate)
 

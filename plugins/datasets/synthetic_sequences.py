@@ -33,7 +33,7 @@ class SyntheticSequences(Dataset):
         format: str = "video"
         """video (mp4v) or png frames."""
         cache_dir: str = ""
-        """Empty: $BENCHBENCH_CACHE, else <repo>/cache."""
+        """Empty: $BENCHBENCH_CACHE, else ~/.cache/benchbench."""
         workers: int = 0
         """Processes used to render (0: one per core)."""
 

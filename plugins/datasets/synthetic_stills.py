@@ -27,7 +27,7 @@ class SyntheticStills(Dataset):
         kind: str = "crop"
         """crop: 256×256 RoI crops; full: full frames with their RoI box in meta.roi_box."""
         cache_dir: str = ""
-        """Empty: $BENCHBENCH_CACHE, else <repo>/cache."""
+        """Empty: $BENCHBENCH_CACHE, else ~/.cache/benchbench."""
         workers: int = 0
         """Processes used to generate (0: one per core)."""
         swing_shifts: int = 0

@@ -1,0 +1,66 @@
+"""Every command shown in README.md and docs/ runs: the fenced ```bash blocks, line by line.
+
+The quick ones (help, config printing, listing, reports from the committed records) run in the
+default suite; runs, sweeps and training are marked slow. Install commands (`pip ...`) are what
+tests/test_package.py and the example-plugin tests exercise, in fresh venvs; here they are skipped.
+They run in a scratch folder holding links to the project's folders and a copy of the reference
+records, so that nothing they write lands in the project.
+"""
+
+from __future__ import annotations
+
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from support.venvs import REPO
+
+DOCUMENTS = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
+QUICK = ("--help", "--cfg job", "benchbench.list", "benchbench.report", "checkpoints show")
+"""A command with one of these is quick; every other one is slow."""
+LINKED = ("plugins", "examples", "docs", "conf")
+
+
+def shell_commands(path: Path) -> list[str]:
+    """The command lines of the ```bash blocks of a Markdown file (comments and blank lines dropped)."""
+    blocks = re.findall(r"^```bash\n(.*?)^```", path.read_text(), flags=re.M | re.S)
+    lines = (line.split(" #")[0].strip() for block in blocks for line in block.splitlines())
+    return [line for line in lines if line and not line.startswith("#")]
+
+
+def documented() -> list:
+    """One pytest param per documented command, marked slow unless it is quick."""
+    params = []
+    for path in DOCUMENTS:
+        for k, command in enumerate(shell_commands(path)):
+            marks = [] if any(q in command for q in QUICK) else [pytest.mark.slow]
+            if command.startswith("pip "):
+                marks.append(pytest.mark.skip(reason="installs packages: see tests/test_package.py"))
+            params.append(pytest.param(command, id=f"{path.name}:{k}", marks=marks))
+    return params
+
+
+@pytest.fixture
+def scratch(tmp_path: Path) -> Path:
+    for name in LINKED:
+        (tmp_path / name).symlink_to(REPO / name)
+    shutil.copytree(REPO / "results" / "records", tmp_path / "results" / "records")
+    return tmp_path
+
+
+def test_the_documents_show_commands() -> None:
+    assert len(shell_commands(REPO / "README.md")) >= 8
+
+
+@pytest.mark.parametrize("command", documented())
+def test_a_documented_command_runs(command: str, scratch: Path) -> None:
+    argv = shlex.split(command)
+    assert argv[0] in ("python", "benchbench"), f"not a benchbench command: {command}"
+    argv[0:1] = [sys.executable] if argv[0] == "python" else [str(Path(sys.executable).with_name("benchbench"))]
+    result = subprocess.run(argv, cwd=scratch, capture_output=True, text=True, timeout=3600)
+    assert result.returncode == 0, f"{command}\n{result.stdout[-2000:]}\n{result.stderr[-3000:]}"
