@@ -2,6 +2,7 @@
 
 The exported graph takes `input` (float32 N×3×H×W, as preprocess() gives it; N is dynamic) and
 returns `points` (float32 N×3×2 pixels), so ONNX Runtime and TensorRT return points as PyTorch does.
+A cached file that is not a well-formed ONNX model is rebuilt.
 """
 
 from __future__ import annotations
@@ -54,10 +55,24 @@ def onnx_path(network: nn.Module, input_size: tuple[int, int], opset: int = DEFA
     return cache_dir() / "onnx" / name
 
 
+def usable_onnx(path: Path) -> bool:
+    """Whether a cached file exists and is a well-formed ONNX model."""
+    import onnx
+
+    if not path.is_file():
+        return False
+    try:
+        onnx.checker.check_model(str(path))
+    except Exception:  # onnx raises decode, checker and validation errors of several types
+        return False
+    return True
+
+
 def export_onnx(network: nn.Module, input_size: tuple[int, int] = (256, 256), opset: int = DEFAULT_OPSET) -> Path:
     """The ONNX file of an eval-mode network taking N×3×H×W (input_size is W, H); exported once per weights hash."""
     target = onnx_path(network, input_size, opset)
-    if target.exists():
+    # a cached file that does not load (truncated, edited) is exported again, not trusted
+    if usable_onnx(target):
         return target
     width, height = input_size
     example = torch.zeros(1, 3, height, width)

@@ -21,7 +21,7 @@ import numpy as np
 from benchbench.nn.checkpoints import file_sha256
 from benchbench.core.contracts import Dataset, LearnedDetector, Sample
 from benchbench.core.paths import atomic_path
-from benchbench.deploy.export import INPUT_NAME
+from benchbench.deploy.export import INPUT_NAME, usable_onnx
 
 FORMATS: tuple[str, ...] = ("qdq", "qoperator")
 METHODS: tuple[str, ...] = ("minmax", "entropy", "percentile")
@@ -135,7 +135,7 @@ def quantize_int8(model: Path, settings: QuantSettings, calibration: Calibration
     """The statically quantised int8 model of an fp32 ONNX model, calibrated once and cached."""
     settings.check()
     target = quantized_path(model, settings, calibration)
-    if target.exists():
+    if usable_onnx(target):
         return target
     from onnxruntime.quantization import CalibrationMethod, QuantFormat, QuantType, quantize_static
     from onnxruntime.quantization.shape_inference import quant_pre_process

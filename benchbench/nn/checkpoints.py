@@ -2,14 +2,15 @@
 
 A checkpoint is one torch file holding {"meta": CheckpointMeta as a dict, "state_dict": ...}
 and, for the training's own resume file, the optimiser, scheduler and RNG states. Loading
-checks that the checkpoint was made for the same network class and input shape, and refuses
-it with a message naming both otherwise.
+reads tensors and plain data only (a file carrying any other pickled object is refused, and
+its payload never runs), checks that the checkpoint was made for the same network class and
+input shape, and refuses it with a message naming both otherwise.
 """
 
 from __future__ import annotations
 
 import hashlib
-import os
+import sys
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,6 +18,7 @@ from typing import Any
 import torch
 from torch import nn
 from benchbench.core.paths import atomic_path
+from benchbench.nn.safe_load import load_weights_only
 
 FORMAT_VERSION = 1
 
@@ -86,7 +88,7 @@ def read_checkpoint(path: str | Path) -> dict[str, Any]:
     target = Path(path)
     if not target.is_file():
         raise FileNotFoundError(f"checkpoint {target} does not exist")
-    payload = torch.load(target, map_location="cpu", weights_only=False)
+    payload = load_weights_only(target)
     if not isinstance(payload, dict) or "meta" not in payload or "state_dict" not in payload:
         raise CheckpointMismatch(f"{target} is not a benchbench checkpoint (no 'meta'/'state_dict')")
     return payload
@@ -135,7 +137,6 @@ def export_weights(source: str | Path, target: str | Path, half: bool = True) ->
 def main(argv: list[str] | None = None) -> int:
     """`show PATH` prints a checkpoint's metadata; `export SRC DST [--fp32]` writes shippable weights."""
     import argparse
-    import json
 
     parser = argparse.ArgumentParser(prog="python -m benchbench.nn.checkpoints", description=main.__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -146,6 +147,17 @@ def main(argv: list[str] | None = None) -> int:
     export.add_argument("target")
     export.add_argument("--fp32", action="store_true", help="keep float32 storage")
     args = parser.parse_args(argv)
+    try:
+        return run_command(args)
+    except (FileNotFoundError, ValueError) as exc:  # CheckpointRefused and CheckpointMismatch are ValueErrors
+        print(f"benchbench.nn.checkpoints: {exc}", file=sys.stderr)
+        return 1
+
+
+def run_command(args: Any) -> int:
+    """Carry out one parsed `show` or `export` command."""
+    import json
+
     if args.command == "show":
         print(json.dumps(read_checkpoint(args.path)["meta"], indent=1, default=str))
     else:

@@ -29,6 +29,7 @@ from benchbench.core.config import build_plugin
 from benchbench.core.contracts import Sample
 from benchbench.core.paths import atomic_path, cache_dir
 from benchbench.metrics.roi import roi_hit_rate
+from benchbench.nn.safe_load import load_weights_only
 from benchbench.nn.yolov3_tiny import DEFAULT_ANCHORS, INPUT_SIZE, YoloV3Tiny, resize_frame, yolo_loss
 
 @dataclass
@@ -174,7 +175,7 @@ def train(config: TrainRoiConfig) -> dict[str, Any]:
     state: dict[str, Any] = {"epoch": 0, "best": -1.0, "best_epoch": -1, "history": []}
     last = run_dir / "last.pt"
     if last.exists():
-        checkpoint = torch.load(last, weights_only=True)
+        checkpoint = load_weights_only(last)
         if checkpoint["config"] == asdict(config):
             model.load_state_dict(checkpoint["model"])
             optimizer.load_state_dict(checkpoint["optimizer"])

@@ -372,6 +372,12 @@ def train(cfg: DictConfig, command: str = "") -> Path:
     net = cls.build_network(det_config)
     if cfg.channels_last:
         net = net.to(memory_format=torch.channels_last)
+    # the resume file is read before the data, so that a refused one fails at once
+    resume_file = out / "last.pt"
+    try:
+        payload = read_checkpoint(resume_file) if cfg.resume and resume_file.is_file() else None
+    except ValueError as exc:  # CheckpointRefused: a resume file that is not weights-only is never unpickled
+        raise SystemExit(f"benchbench.train: {exc}; pass resume=false or another out=") from None
     train_split = load_split(cfg.dataset, cfg.train_split, profile.train_limit)
     val_split = load_split(cfg.dataset, cfg.val_split, profile.val_limit)
     data_fingerprint = hashlib.sha256(f"{train_split.fingerprint}:{val_split.fingerprint}".encode()).hexdigest()
@@ -381,8 +387,6 @@ def train(cfg: DictConfig, command: str = "") -> Path:
     loss_options = LossOptions(sigma=cfg.sigma, heatmap_weight=cfg.heatmap_weight)
     total_epochs = sum(s.epochs for s in stages)
     state = {"epoch": 0, "step": 0, "best": {}, "history": []}
-    resume_file = out / "last.pt"
-    payload = read_checkpoint(resume_file) if cfg.resume and resume_file.is_file() else None
     if payload is not None:
         meta = checkpoint_meta(payload)
         if meta.detector != name or meta.data_fingerprint != data_fingerprint:

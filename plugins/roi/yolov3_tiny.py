@@ -12,6 +12,7 @@ import torch
 
 from benchbench.core.contracts import Box, RoiConfig, RoiLocator, Sample
 from benchbench.core.keypoints import CROP_SIZE
+from benchbench.nn.safe_load import load_weights_only
 from benchbench.nn.yolov3_tiny import INPUT_SIZE, YoloV3Tiny, decode, nms, resize_frame
 from benchbench_plugins.roi.boxes import centred_box, frame_wh
 
@@ -64,7 +65,7 @@ class YoloV3TinyRoI(RoiLocator):
             path = self.weights_path()
             if not path.exists():
                 raise FileNotFoundError(f"yolov3_tiny RoI: no weights at {path}; train with python -m benchbench.train.roi")
-            checkpoint = torch.load(path, map_location="cpu", weights_only=True)
+            checkpoint = load_weights_only(path)
             model = YoloV3Tiny()
             model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in checkpoint["state_dict"].items()})
             self.use_network(model, torch.tensor(checkpoint["anchors"], dtype=torch.float32))
