@@ -129,12 +129,17 @@ def names(axis: str) -> list[str]:
     return [ref.name for ref in find_plugins(axis)]
 
 
-def get_plugin_class(axis: str, name: str) -> type[Plugin]:
-    """The class of one plugin by name; a clear error if unknown or broken."""
+def find_plugin(axis: str, name: str) -> PluginRef:
+    """The entry point of one plugin by name, with its distribution; a clear error if unknown."""
     refs = {ref.name: ref for ref in find_plugins(axis)}
     if name not in refs:
         raise UnknownPluginError(unknown_name_message(axis, name, sorted(refs)))
-    loaded = load_plugin(refs[name])
+    return refs[name]
+
+
+def get_plugin_class(axis: str, name: str) -> type[Plugin]:
+    """The class of one plugin by name; a clear error if unknown or broken."""
+    loaded = load_plugin(find_plugin(axis, name))
     if loaded.cls is None:
         raise PluginError(f"{loaded.ref.describe()} failed to load: {loaded.error}")
     return loaded.cls

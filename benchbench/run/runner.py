@@ -7,6 +7,7 @@ import time
 import traceback
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from functools import cached_property
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator
@@ -34,12 +35,14 @@ from benchbench.core.contracts import (
 )
 from benchbench.core.frames import frame_points, full_frame_columns, points_to_columns
 from benchbench.core.keypoints import CROP_SIZE, crop_offset
-from benchbench.metrics.bins import point_metrics
+from benchbench.core.registry import find_plugin
+from benchbench.metrics.bins import nan_points, point_metrics
 from benchbench.metrics.roi import roi_hit_rate
 from benchbench.metrics.sequence import sequence_metrics
 from benchbench.metrics.stills import stills_metrics
 from benchbench.nn.complexity import detector_complexity
 from benchbench.plots.video import write_tracked_video
+from benchbench.run.contracts_check import check_corrupted, check_step, checked_points
 from benchbench.run.records import environment, find_ok_record, record_path, run_key, write_record
 from benchbench.run.speed import measure_speed
 
@@ -60,6 +63,11 @@ class Stages:
     def fingerprints(self) -> dict[str, str]:
         """Content hashes of what the plugins bring beyond their configs (data, weights)."""
         return {axis: getattr(self, axis).fingerprint() for axis in PIPELINE_AXES}
+
+    @cached_property
+    def names(self) -> dict[str, str]:
+        """Each axis's plugin with its distribution ("detector 'x' (dist 0.1.0)"), as violation messages name it."""
+        return {axis: find_plugin(axis, getattr(self, axis).config.name).describe() for axis in PIPELINE_AXES}
 
 
 def build_stages(cfg: DictConfig) -> Stages:
@@ -140,7 +148,7 @@ def evaluate(stages: Stages, cfg: DictConfig, run_dir: Path) -> tuple[dict[str, 
     samples = itertools.islice(iter(stages.dataset), cfg.limit) if cfg.limit else iter(stages.dataset)
     total = min(len(stages.dataset), cfg.limit) if cfg.limit else len(stages.dataset)
     rows: list[dict[str, Any]] = []
-    corrupted = corrupt_all(samples, stages.corruption, cfg.corruption.severity, cfg.seed, loop.clock)
+    corrupted = corrupt_all(samples, stages, cfg.corruption.severity, cfg.seed, loop.clock)
     with tqdm(total=total, desc="frames", unit="frame", leave=False) as bar:
         for sequence, group in group_by_sequence(corrupted):
             rows.extend(loop.run_group(sequence, group))
@@ -174,13 +182,15 @@ def make_predict(detector: Detector, backend: Backend) -> Callable[[np.ndarray],
 
 
 def corrupt_all(
-    samples: Iterable[Sample], corruption: Corruption, severity: int, seed: int, clock: PipelineClock
+    samples: Iterable[Sample], stages: Stages, severity: int, seed: int, clock: PipelineClock
 ) -> Iterator[Sample]:
-    """Each sample with the corruption applied, its rng derived from the run seed and its index."""
+    """Each sample with the run's corruption applied (checked against its contract), its rng derived from the run seed and its index."""
     for index, sample in enumerate(samples):
         rng = np.random.default_rng([seed, index])
         with clock.excluded():
-            image, keypoints = corruption(sample.image, severity, rng, sample.keypoints)
+            result = stages.corruption(sample.image, severity, rng, sample.keypoints)
+            check_corrupted(sample.image, sample.keypoints, result, f"{stages.names['corruption']} on {sample.meta.source}")
+        image, keypoints = result
         yield Sample(image=image, keypoints=keypoints, meta=sample.meta)
 
 
@@ -250,12 +260,14 @@ class Loop:
     def detect_and_track(self, pairs: list[tuple[Sample, Box | None]], reset_each: bool) -> list[dict[str, Any]]:
         """Rows of one batch of (crop, box): the detector on all crops at once, then the tracker frame by frame."""
         crops = [c for c, _ in pairs]
-        raw = self.predict(np.stack([c.image for c in crops]))
+        stages = self.stages
+        raw = checked_points(self.predict(np.stack([c.image for c in crops])), len(crops), stages.names["detector"])
         rows = []
         for (crop, box), points in zip(pairs, raw):
             if reset_each:
-                self.stages.tracker.reset(Calibration(mm_per_px=crop.meta.mm_per_px, fps=crop.meta.fps or 30.0))
-            rows.append(frame_row(crop, box, points, self.stages.tracker.update(points, crop.meta.time_s)))
+                stages.tracker.reset(Calibration(mm_per_px=crop.meta.mm_per_px, fps=crop.meta.fps or 30.0))
+            step = check_step(stages.tracker.update(points, crop.meta.time_s), f"{stages.names['tracker']} on {crop.meta.source}")
+            rows.append(frame_row(crop, box, points, step))
         return rows
 
     def run_stills(self, stills: Iterable[Sample]) -> list[dict[str, Any]]:
@@ -355,6 +367,9 @@ def frame_metrics(frames: pd.DataFrame) -> dict[str, float]:
             boxes = cropped[["roi_x", "roi_y", "roi_w", "roi_h"]].to_numpy()
             metrics["roi_hit_rate"] = roi_hit_rate(frame_points(cropped, "gt", full_frame=True), boxes)
     metrics["n_frames"] = float(len(frames))
+    # NaN points of every frame, labelled or not: the tracked ones and the detector's own
+    metrics["n_nan_points"] = float(nan_points(frame_points(frames, "pred")))
+    metrics["n_nan_points.raw"] = float(nan_points(frame_points(frames, "raw")))
     if (frames["sequence"] != "").any():
         metrics.update(sequence_metrics(frames[frames["sequence"] != ""]))
     elif len(labelled):

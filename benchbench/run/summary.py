@@ -11,6 +11,8 @@ HEADLINE_METRICS: tuple[str, ...] = (
     "bin_0_1.mean3",
     "bin_gt_20.mean3",
     "err_px_mean.mean3",
+    "miss_nan_rate",  # NaN points, counted as misses in bin_gt_20
+    "n_nan_points",
     "implausible_rate",
     "disp_rmse_mm",
     "disp_rmse_mm.raw",
