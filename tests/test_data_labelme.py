@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from benchbench.core.config import build_plugin
-from benchbench.data.labelme import read_image, scan_split, split_dirs, write_sample
+from benchbench.data.labelme import ImageError, read_image, scan_split, split_dirs, write_sample
 from benchbench.core.problems import BadInputError
 
 
@@ -136,6 +136,7 @@ def test_empty_root_reports_missing_folders(tmp_path: Path) -> None:
     assert {p.path for p in caught.value.problems} == set(split_dirs(tmp_path, "val"))
 
 
-def test_read_image_returns_none_for_garbage(tmp_path: Path) -> None:
+def test_read_image_refuses_garbage(tmp_path: Path) -> None:
     (tmp_path / "x.png").write_bytes(b"garbage")
-    assert read_image(tmp_path / "x.png") is None
+    with pytest.raises(ImageError, match="does not decode"):
+        read_image(tmp_path / "x.png")

@@ -14,7 +14,8 @@ class Problem:
     reason: str
 
     def __str__(self) -> str:
-        return f"{self.path}: {self.reason}"
+        # a file name that is not valid UTF-8 is shown with escapes, so printing the report cannot fail
+        return f"{self.path}: {self.reason}".encode("utf-8", "backslashreplace").decode("utf-8")
 
 
 class BadInputError(ValueError):

@@ -21,6 +21,7 @@ import numpy as np
 
 from benchbench.core.problems import Problem, raise_if_any
 from benchbench.core.keypoints import POINT_NAMES
+from benchbench.data.values import box_problem, is_number, outside_problem, positive_problem
 
 IMAGE_SUFFIXES: tuple[str, ...] = (".png", ".jpg", ".jpeg", ".bmp")
 EXTRA_KEY = "benchbench"
@@ -41,6 +42,10 @@ class LabelMeRecord:
 
 class LabelError(ValueError):
     """One label file that cannot be used; the message says why."""
+
+
+class ImageError(ValueError):
+    """An image file that cannot be used; the message says why."""
 
 
 def split_dirs(root: str | Path, split: str, suffix: str = "256") -> tuple[Path, Path]:
@@ -75,12 +80,12 @@ def parse_label(data: dict[str, Any]) -> np.ndarray:
         pts = shape.get("points") if isinstance(shape, dict) else None
         if not isinstance(pts, list) or not pts:
             raise LabelError(f"shape {k} has no points")
-        try:
-            x, y = (float(v) for v in pts[0])
-        except (TypeError, ValueError):
-            raise LabelError(f"shape {k} point is not a pair of numbers: {pts[0]!r}") from None
+        pair = pts[0]
+        if not (isinstance(pair, list) and len(pair) == 2 and all(is_number(v) for v in pair)):
+            raise LabelError(f"shape {k} point must be a pair of numbers [x, y], got {pair!r}")
+        x, y = (float(v) for v in pair)
         if not (np.isfinite(x) and np.isfinite(y)):
-            raise LabelError(f"shape {k} point is not finite: {pts[0]!r}")
+            raise LabelError(f"shape {k} point is not finite: {pair!r}")
         points.append((x, y))
     if len(points) != 3:
         raise LabelError(f"expected 3 point shapes (P_w, P_r1, P_r2), found {len(points)}")
@@ -93,6 +98,22 @@ def parse_label(data: dict[str, Any]) -> np.ndarray:
     else:
         ordered = points
     return np.asarray(ordered, dtype=np.float32)
+
+
+def parse_extra(data: dict[str, Any]) -> dict[str, Any]:
+    """benchbench's extras of a loaded LabelMe JSON, their mm_per_px and roi_box checked; raises LabelError."""
+    extra = data.get(EXTRA_KEY)
+    if extra is None:
+        return {}
+    if not isinstance(extra, dict):
+        raise LabelError(f"'{EXTRA_KEY}' must be a JSON object, got {type(extra).__name__}")
+    wrong = [problem for problem in (
+        positive_problem(extra["mm_per_px"], "mm_per_px") if "mm_per_px" in extra else None,
+        box_problem(extra["roi_box"]) if extra.get("roi_box") is not None else None,
+    ) if problem]
+    if wrong:
+        raise LabelError("; ".join(wrong))
+    return dict(extra)
 
 
 def label_document(
@@ -124,11 +145,17 @@ def label_document(
     return doc
 
 
-def read_image(path: str | Path) -> np.ndarray | None:
-    """An image file as H×W×3 uint8 RGB, or None where it does not decode."""
+def read_image(path: str | Path) -> np.ndarray:
+    """An 8-bit image file as H×W×3 uint8 RGB; ImageError where it does not decode or has more bits."""
     data = np.fromfile(str(path), dtype=np.uint8)
-    image = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
-    return None if image is None else cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+    # ANYDEPTH keeps 16 bits as 16 bits: plain IMREAD_COLOR would drop the low byte, cutting 12-bit data to 4 bits
+    image = cv2.imdecode(data, cv2.IMREAD_COLOR | cv2.IMREAD_ANYDEPTH) if data.size else None
+    if image is None:
+        raise ImageError("does not decode as an image")
+    if image.dtype != np.uint8:
+        raise ImageError(f"{image.dtype} samples; benchbench reads 8-bit images (convert it to 8 bits, "
+                         f"scaling its own range to 0..255)")
+    return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
 
 
 def write_image(path: str | Path, image: np.ndarray) -> None:
@@ -163,10 +190,13 @@ def write_sample(
     return image_path, label_path
 
 
-def _image_size(path: Path) -> tuple[int, int] | None:
-    """(width, height) of a decodable image, else None."""
-    image = read_image(path)
-    return None if image is None else (image.shape[1], image.shape[0])
+def _image_size(path: Path) -> tuple[int, int] | str:
+    """(width, height) of a usable image, else why it is not."""
+    try:
+        image = read_image(path)
+    except ImageError as exc:
+        return str(exc)
+    return image.shape[1], image.shape[0]
 
 
 def scan_split(root: str | Path, split: str, suffix: str = "256", check_images: bool = True) -> list[LabelMeRecord]:
@@ -191,10 +221,10 @@ def scan_split(root: str | Path, split: str, suffix: str = "256", check_images: 
             problems.append(Problem(label_path, f"label without its image (no {stem}.* in {images_dir})"))
             continue
         try:
-            data = json.loads(label_path.read_text())
-            parsed[stem] = (parse_label(data), dict(data.get(EXTRA_KEY) or {}))
+            data = json.loads(label_path.read_text(encoding="utf-8"))
+            parsed[stem] = (parse_label(data), parse_extra(data))
         except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            problems.append(Problem(label_path, f"not readable JSON ({exc})"))
+            problems.append(Problem(label_path, f"not readable UTF-8 JSON ({exc})"))
         except LabelError as exc:
             problems.append(Problem(label_path, str(exc)))
 
@@ -210,12 +240,13 @@ def scan_split(root: str | Path, split: str, suffix: str = "256", check_images: 
     for stem in stems:
         keypoints, extra = parsed[stem]
         size = sizes[stem]
-        if check_images and size is None:
-            problems.append(Problem(images[stem], "image does not decode"))
+        if isinstance(size, str):
+            problems.append(Problem(images[stem], size))
             continue
         width, height = size if size else (0, 0)
-        if size and not np.all((keypoints >= -0.5) & (keypoints <= np.array([width, height]) - 0.5)):
-            problems.append(Problem(labels[stem], f"point outside the {width}×{height} image: {keypoints.tolist()}"))
+        outside = outside_problem(keypoints, width, height) if size else None
+        if outside:
+            problems.append(Problem(labels[stem], outside))
             continue
         records.append(LabelMeRecord(images[stem], labels[stem], keypoints, width, height, extra))
     raise_if_any(f"LabelMe split {split!r} under {root}", problems)

@@ -18,10 +18,11 @@ from typing import Any, Iterator
 import numpy as np
 
 from benchbench.core.contracts import Sample, SampleMeta
-from benchbench.data.labelme import read_image, write_image
+from benchbench.data.labelme import ImageError, read_image, write_image
 from benchbench.core.problems import Problem, raise_if_any
 from benchbench.data.video import VideoError, VideoWriter, iter_video, probe_video
 from benchbench.core.keypoints import crop_offset
+from benchbench.data.values import box_problem, outside_problem, positive_problem
 
 META = "meta.json"
 GT = "gt.csv"
@@ -59,9 +60,10 @@ class SequenceRecord:
             return
         files = self.frame_files or []
         for path in files[:limit] if limit else files:
-            image = read_image(path)
-            if image is None:
-                raise_if_any(f"sequence {self.name}", [Problem(path, "frame image does not decode")])
+            try:
+                image = read_image(path)
+            except ImageError as exc:
+                raise_if_any(f"sequence {self.name}", [Problem(path, f"frame {exc}")])
             yield image
 
 
@@ -111,19 +113,23 @@ def _read_meta(folder: Path, problems: list[Problem]) -> dict[str, Any] | None:
     """meta.json of a folder, checked for fps and mm_per_px; None (with a problem noted) if unusable."""
     path = folder / META
     try:
-        meta = json.loads(path.read_text())
+        meta = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         problems.append(Problem(path, "missing (needs fps and mm_per_px)"))
         return None
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        problems.append(Problem(path, f"not readable JSON ({exc})"))
+        problems.append(Problem(path, f"not readable UTF-8 JSON ({exc})"))
         return None
-    bad = [key for key in ("fps", "mm_per_px") if not isinstance(meta.get(key), (int, float)) or meta[key] <= 0]
-    roi = meta.get("roi_box")
-    if roi is not None and not (isinstance(roi, list) and len(roi) == 4 and all(isinstance(v, (int, float)) for v in roi)):
-        bad.append("roi_box (must be [x, y, w, h])")
+    if not isinstance(meta, dict):
+        problems.append(Problem(path, f"must be a JSON object with fps and mm_per_px, got {type(meta).__name__}"))
+        return None
+    bad = [problem for problem in (
+        positive_problem(meta.get("fps"), "fps"),
+        positive_problem(meta.get("mm_per_px"), "mm_per_px"),
+        box_problem(meta["roi_box"]) if meta.get("roi_box") is not None else None,
+    ) if problem]
     if bad:
-        problems.append(Problem(path, f"missing or invalid: {', '.join(bad)}"))
+        problems.append(Problem(path, "; ".join(bad)))
         return None
     return meta
 
@@ -131,10 +137,13 @@ def _read_meta(folder: Path, problems: list[Problem]) -> dict[str, Any] | None:
 def _read_gt(path: Path, fps: float, problems: list[Problem]) -> tuple[np.ndarray, np.ndarray, list] | None:
     """Keypoints, times and corner-case labels from gt.csv; None (with a problem noted) if unusable."""
     try:
-        with open(path, newline="") as handle:
+        with open(path, newline="", encoding="utf-8") as handle:
             rows = list(csv.DictReader(handle))
     except FileNotFoundError:
         problems.append(Problem(path, f"missing (columns: frame, {', '.join(POINT_COLUMNS)})"))
+        return None
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        problems.append(Problem(path, f"not a readable UTF-8 CSV file ({exc})"))
         return None
     if not rows:
         problems.append(Problem(path, "no rows"))
@@ -147,8 +156,11 @@ def _read_gt(path: Path, fps: float, problems: list[Problem]) -> tuple[np.ndarra
         frames = np.array([int(r["frame"]) for r in rows])
         points = np.array([[float(r[c]) for c in POINT_COLUMNS] for r in rows], dtype=np.float32).reshape(-1, 3, 2)
         times = np.array([float(r["time_s"]) if r.get("time_s") else f / fps for r, f in zip(rows, frames)])
-    except ValueError as exc:
+    except (TypeError, ValueError) as exc:  # TypeError: a row shorter than the header
         problems.append(Problem(path, f"non-numeric value ({exc})"))
+        return None
+    if not np.isfinite(times).all():
+        problems.append(Problem(path, "time_s must be finite"))
         return None
     if not np.array_equal(frames, np.arange(len(frames))):
         problems.append(Problem(path, "frame column must count 0, 1, 2, ... one row per frame"))
@@ -161,19 +173,25 @@ def read_sequence(folder: Path, problems: list[Problem]) -> SequenceRecord | Non
     meta = _read_meta(folder, problems)
     gt = _read_gt(folder / GT, float(meta["fps"]) if meta else 30.0, problems)
     video = next((folder / n for n in VIDEO_NAMES if (folder / n).is_file()), None)
-    frame_files = sorted((folder / FRAMES_DIR).glob("*.png")) if (folder / FRAMES_DIR).is_dir() else None
+    frame_files: list[Path] | None = None
     count: int | None = None
     if video is not None:
         try:
-            count = probe_video(video).frames
+            info = probe_video(video)
         except VideoError as exc:
             problems.append(Problem(video, str(exc)))
             return None
-    elif frame_files:
-        if read_image(frame_files[0]) is None:
-            problems.append(Problem(frame_files[0], "frame image does not decode"))
+        count, size = info.frames, (info.width, info.height)
+    elif (folder / FRAMES_DIR).is_dir():
+        frame_files = numbered_frames(folder / FRAMES_DIR, problems)
+        if frame_files is None:
             return None
-        count = len(frame_files)
+        try:
+            first = read_image(frame_files[0])
+        except ImageError as exc:
+            problems.append(Problem(frame_files[0], f"frame {exc}"))
+            return None
+        count, size = len(frame_files), (first.shape[1], first.shape[0])
     else:
         problems.append(Problem(folder, f"no {' or '.join(VIDEO_NAMES)} and no {FRAMES_DIR}/*.png"))
         return None
@@ -183,11 +201,39 @@ def read_sequence(folder: Path, problems: list[Problem]) -> SequenceRecord | Non
     if count is not None and count > 0 and count != len(points):
         problems.append(Problem(folder / GT, f"{len(points)} rows but the frames source has {count} frames"))
         return None
+    outside = outside_problem(points, *size)
+    if outside:
+        problems.append(Problem(folder / GT, f"full-frame {outside}"))
+        return None
     return SequenceRecord(folder, meta, points, times, corner, video, frame_files if video is None else None)
+
+
+def numbered_frames(folder: Path, problems: list[Problem]) -> list[Path] | None:
+    """The PNG frames of a frames/ folder in number order; None (with a problem noted) unless named 0, 1, 2, ... without gaps."""
+    files = list(folder.glob("*.png"))
+    if not files:
+        problems.append(Problem(folder, "no *.png frames"))
+        return None
+    named = [p for p in files if not p.stem.isdigit()]
+    if named:
+        problems.append(Problem(named[0], "frame files must be named by their number (000000.png, 000001.png, ...)"))
+        return None
+    ordered = sorted(files, key=lambda p: (int(p.stem), p.name))
+    # the k-th frame must be number k: a gap would shift every later frame against its gt.csv row
+    wrong = next((k for k, p in enumerate(ordered) if int(p.stem) != k), None)
+    if wrong is not None:
+        number = int(ordered[wrong].stem)
+        found = f"frame {wrong} is missing before it" if number > wrong else f"it repeats frame {number}"
+        problems.append(Problem(ordered[wrong], f"frame files must be numbered 0, 1, 2, ... without gaps or repeats; {found}"))
+        return None
+    return ordered
 
 
 def scan_sequences(root: str | Path, sequence: str = "all") -> list[SequenceRecord]:
     """Every sequence under root (or the one named), checked; raises BadInputError listing each bad file."""
+    if not str(root):  # Path("") is the working directory, which is never meant
+        raise_if_any("labelled sequences", [Problem(Path("(dataset.root is empty)"),
+                                                    f"set dataset.root; {__doc__.splitlines()[0]}")])
     root = Path(root).expanduser()
     if not root.is_dir():
         raise_if_any("labelled sequences", [Problem(root, f"no such folder; {__doc__.splitlines()[0]}")])

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Iterator
 
 from benchbench.core.contracts import Dataset, PluginConfig, Sample, SampleMeta
-from benchbench.data.labelme import LabelMeRecord, layout_help, read_image, scan_split
+from benchbench.data.labelme import ImageError, LabelMeRecord, layout_help, read_image, scan_split
 from benchbench.core.problems import BadInputError, Problem
 
 
@@ -41,9 +41,10 @@ class LabelMeStills(Dataset):
 
     def __iter__(self) -> Iterator[Sample]:
         for index, record in enumerate(self.records):
-            image = read_image(record.image_path)
-            if image is None:
-                raise BadInputError("labelme dataset", [Problem(record.image_path, "image does not decode")])
+            try:
+                image = read_image(record.image_path)
+            except ImageError as exc:  # changed since the scan
+                raise BadInputError("labelme dataset", [Problem(record.image_path, str(exc))]) from None
             yield Sample(image=image, keypoints=record.keypoints.copy(), meta=self._meta(index, record))
 
     def _meta(self, index: int, record: LabelMeRecord) -> SampleMeta:

@@ -10,6 +10,7 @@ from typing import Iterator
 
 from benchbench.core.contracts import Dataset, PluginConfig, Sample, SampleMeta
 from benchbench.core.problems import BadInputError, Problem, raise_if_any
+from benchbench.data.values import box_problem, positive_problem
 from benchbench.data.video import VideoError, VideoInfo, iter_video, probe_video
 
 
@@ -47,17 +48,21 @@ class VideoFile(Dataset):
         if config.meta:
             settings.update(self._read_meta(Path(config.meta).expanduser(), problems))
         roi = settings["roi_box"]
-        if roi and not (len(roi) == 4 and all(isinstance(v, (int, float)) for v in roi)):
-            problems.append(Problem(Path(config.meta or "dataset.roi_box"), f"roi_box must be [x, y, w, h], got {roi}"))
-        if not isinstance(settings["mm_per_px"], (int, float)) or settings["mm_per_px"] <= 0:
-            problems.append(Problem(Path(config.meta or "dataset.mm_per_px"), "mm_per_px must be a positive number"))
+        checks = {
+            "roi_box": box_problem(roi) if roi else None,
+            "mm_per_px": positive_problem(settings["mm_per_px"], "mm_per_px"),
+            # 0 stands for the file's own frame rate
+            "fps": positive_problem(settings["fps"], "fps (or 0: the file's own)") if settings["fps"] != 0 else None,
+        }
+        problems.extend(Problem(Path(config.meta or f"dataset.{key}"), problem) for key, problem in checks.items() if problem)
         raise_if_any("video dataset", problems)
         assert info is not None
         self.info = info
         self.path = path
         self.mm_per_px = float(settings["mm_per_px"])
         self.roi_box = tuple(int(v) for v in roi) if roi else None
-        self.fps = float(settings["fps"]) or info.fps or 30.0
+        # a header without a usable frame rate (0, NaN) falls back to 30 fps
+        self.fps = float(settings["fps"]) or (info.fps if positive_problem(info.fps, "fps") is None else 30.0)
         self.name = config.sequence or path.stem
 
     @staticmethod

@@ -1,0 +1,50 @@
+"""Checks of the values the readers take from label, ground-truth and meta files.
+
+Each check returns None for a good value and otherwise one phrase saying what was expected,
+which the reader puts in the Problem of the file. JSON booleans are ints to Python and "12" in
+a JSON file is a string: neither counts as a number here.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+COORDINATE_MARGIN_PX = 0.5
+"""How far beyond the outermost pixel centres (0 and W-1) a point may lie: to the image's own
+edge, as pixel centres sit at integer coordinates and the image covers [-0.5, W-0.5]."""
+
+
+def is_number(value: Any) -> bool:
+    """Whether a parsed JSON value is an int or float (not a bool, not a string)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def positive_problem(value: Any, key: str) -> str | None:
+    """None for a finite number > 0, else what `key` must be."""
+    if is_number(value) and math.isfinite(value) and value > 0:
+        return None
+    return f"{key} must be a finite number > 0, got {value!r}"
+
+
+def box_problem(value: Any, key: str = "roi_box") -> str | None:
+    """None for [x, y, w, h] of finite numbers with w, h > 0, else what `key` must be."""
+    if (isinstance(value, (list, tuple)) and len(value) == 4 and all(is_number(v) and math.isfinite(v) for v in value)
+            and value[2] > 0 and value[3] > 0):
+        return None
+    return f"{key} must be [x, y, w, h] of finite numbers with w, h > 0, got {value!r}"
+
+
+def outside_problem(points: np.ndarray, width: int, height: int) -> str | None:
+    """None where every (x, y) is finite and inside a width×height image (within COORDINATE_MARGIN_PX), else which are not."""
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    low = -COORDINATE_MARGIN_PX
+    high = np.array([width - 1, height - 1]) + COORDINATE_MARGIN_PX
+    bad = ~(np.isfinite(points).all(axis=1) & (points >= low).all(axis=1) & (points <= high).all(axis=1))
+    if not bad.any():
+        return None
+    shown = ", ".join(f"({x:g}, {y:g})" for x, y in points[bad][:3])
+    return (f"{int(bad.sum())} point(s) not finite or outside the {width}×{height} image "
+            f"(x in [{low:g}, {high[0]:g}], y in [{low:g}, {high[1]:g}]): {shown}")
