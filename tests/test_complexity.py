@@ -14,7 +14,7 @@ from benchbench.nn.complexity import NORM_MACS_PER_ELEMENT, count_complexity, de
 from benchbench.report.tables import load_records
 from benchbench.report.tables import main as report_main
 from benchbench.run.records import record_path, write_record
-from benchbench.report.tab5 import UNAVAILABLE, precision_changes, tab5
+from benchbench.report.tab5 import precision_changes, tab5
 from support.tiny_detectors import TinyPointNet, tiny_detector
 
 
@@ -161,30 +161,39 @@ def tab5_records(tmp_path: Path) -> Path:
     return tmp_path
 
 
-def test_tab5_rows_detectors_columns_sizes_and_fps_per_backend(tab5_records: Path) -> None:
+def test_tab5_rows_detector_backend_precision_with_sizes_and_fps(tab5_records: Path) -> None:
     table = tab5(load_records([tab5_records]))
-    assert list(table.index) == ["lightpointnet", "template_line"]
-    row = table.loc["lightpointnet"]
-    assert (row["params (M)"], row["MACs (G)"], row["FLOPs (G)"]) == pytest.approx((2.86, 1.43, 2.86))
-    assert row["FPS pytorch fp32"] == 40.0 and row["FPS onnxruntime int8"] == 50.0
-    assert row["FPS tensorrt int8"] == UNAVAILABLE
-    assert pd.isna(table.loc["template_line", "MACs (G)"])
-    assert tab5(load_records([tab5_records]), fps="latency").loc["lightpointnet", "FPS onnxruntime fp32"] == \
-        pytest.approx(1000 / 18.0)
+    assert list(table.index) == [("lightpointnet", "onnxruntime", "fp32"), ("lightpointnet", "onnxruntime", "int8"),
+                                 ("lightpointnet", "pytorch", "fp32"), ("template_line", "–", "–")]
+    row = table.loc[("lightpointnet", "onnxruntime", "int8")]
+    assert (row["n"], row["params"], row["macs"], row["fps.throughput"]) == (1, 2.86e6, 1.43e9, 50.0)
+    # no network: no backend, precision or sizes, but its frame rate
+    assert table.loc[("template_line", "–", "–"), "fps.throughput"] == 18.0
+    assert table.loc[("template_line", "–", "–"), ["params", "flops"]].isna().all()
+    latency = tab5(load_records([tab5_records]), fps="latency")
+    assert latency.loc[("lightpointnet", "onnxruntime", "fp32"), "fps.latency"] == pytest.approx(1000 / 18.0)
+
+
+def test_tab5_shows_unavailable_runs_only_when_asked(tab5_records: Path) -> None:
+    table = tab5(load_records([tab5_records]), include_all=True)
+    assert table.loc[("lightpointnet", "tensorrt", "int8"), "status"] == "unavailable"
+    assert pd.isna(table.loc[("lightpointnet", "tensorrt", "int8"), "fps.throughput"])
 
 
 def test_precision_change_is_against_pytorch_fp32_on_the_same_data(tab5_records: Path) -> None:
-    table = precision_changes(load_records([tab5_records]))
+    table = precision_changes(load_records([tab5_records])).droplevel(["dataset", "corruption", "tracker"])
     assert table.loc[("lightpointnet", "onnxruntime int8"), "Δ bin_0_1.mean3"] == pytest.approx(-0.06)
     assert table.loc[("lightpointnet", "onnxruntime fp32"), "Δ bin_0_1.mean3"] == pytest.approx(0.0)
+    assert table.loc[("lightpointnet", "onnxruntime int8"), "n"] == 1
+    assert pd.isna(table.loc[("template_line", "–"), "Δ bin_0_1.mean3"])  # no network: nothing to compare
 
 
 def test_runs_of_different_backend_options_are_told_apart(tmp_path: Path) -> None:
     for key, method, share in (("m", "minmax", 0.64), ("p", "percentile", 0.68)):
         write_run(tmp_path, key, "lightpointnet", "onnxruntime", "int8", options={"int8": {"method": method}},
-                  **{"bin_0_1.mean3": share})
-    write_run(tmp_path, "r", "lightpointnet", "pytorch", "fp32", **{"bin_0_1.mean3": 0.70})
-    table = precision_changes(load_records([tmp_path]))
+                  **{"bin_0_1.mean3": share, "params": 2.86e6})
+    write_run(tmp_path, "r", "lightpointnet", "pytorch", "fp32", **{"bin_0_1.mean3": 0.70, "params": 2.86e6})
+    table = precision_changes(load_records([tmp_path])).droplevel(["dataset", "corruption", "tracker"])
     assert table.loc[("lightpointnet", "onnxruntime int8 int8.method=percentile"), "Δ bin_0_1.mean3"] == \
         pytest.approx(-0.02)
     assert table.loc[("lightpointnet", "onnxruntime int8 int8.method=minmax"), "Δ bin_0_1.mean3"] == \
@@ -194,6 +203,10 @@ def test_runs_of_different_backend_options_are_told_apart(tmp_path: Path) -> Non
 def test_report_command_writes_tab5(tab5_records: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tab5_records / "report"
     assert report_main([str(tab5_records), "--table", "tab5", "--out", str(out)]) == 0
-    markdown = (out / "tab5.md").read_text()
-    assert "FPS onnxruntime int8" in markdown and UNAVAILABLE in markdown
+    header, _, *rows = (out / "tab5.md").read_text().splitlines()
+    assert header == "| detector | backend | precision | n | params (M) | MACs (G) | FLOPs (G) " \
+        "| Tab. 5 counter (G) | FPS (batch 16) |"
+    assert rows[-1] == "| template_line | – | – | 1 | – | – | – | – | 18.0 |"  # not a row of dashes
+    assert "tensorrt" not in "".join(rows)  # unavailable: only with --all
+    assert "**60.0**" in rows[0]  # the fastest in bold, one decimal
     assert "lightpointnet" in capsys.readouterr().out

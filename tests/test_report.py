@@ -3,17 +3,19 @@
 import pandas as pd
 import pytest
 
+from benchbench.report.cells import to_markdown
 from benchbench.report.tables import load_records, main, make_table
 from benchbench.run.records import record_path, write_record
+from support.figures import assert_figure_files
 
 
-def write(out, key, status="ok", detector="a", severity=1, **metrics):
-    """One record with the given axes and metrics."""
+def write(out, key, status="ok", detector="a", severity=1, seed=0, **metrics):
+    """One record with the given axes, options and metrics."""
     record = {
         "key": key,
         "status": status,
         "axes": {"detector": detector, "tracker": "none", "corruption": "fog"},
-        "config": {"corruption": {"name": "fog", "severity": severity}},
+        "config": {"corruption": {"name": "fog", "severity": severity}, "seed": seed},
         "metrics": metrics,
     }
     if status != "ok":
@@ -23,17 +25,20 @@ def write(out, key, status="ok", detector="a", severity=1, **metrics):
 
 @pytest.fixture
 def results(tmp_path):
-    write(tmp_path, "k1", detector="a", severity=1, **{"bin_0_1.mean3": 0.8, "params": 10.0})
-    write(tmp_path, "k2", detector="a", severity=1, **{"bin_0_1.mean3": 0.6, "params": 10.0})
+    write(tmp_path, "k1", detector="a", severity=1, seed=0, **{"bin_0_1.mean3": 0.8, "params": 10.0})
+    write(tmp_path, "k2", detector="a", severity=1, seed=1, **{"bin_0_1.mean3": 0.6, "params": 10.0})
     write(tmp_path, "k3", detector="b", severity=3, **{"bin_0_1.mean3": 0.5})
     write(tmp_path, "k4", status="failed", detector="c")
     return tmp_path
 
 
-def test_rows_are_averaged_and_missing_stays_missing(results):
+def test_seeds_are_averaged_with_their_spread_and_missing_stays_missing(results):
     table = make_table(load_records([results]), ["detector"], ["bin_0_1.mean3", "params", "macs"])
     assert list(table.index) == ["a", "b"]  # the failed run is left out
+    assert table["n"].tolist() == [2, 1]
     assert table.loc["a", "bin_0_1.mean3"] == pytest.approx(0.7)
+    assert table.loc["a", "bin_0_1.mean3 (std)"] == pytest.approx(0.1414, abs=1e-4)
+    assert "params (std)" not in table.columns  # both seeds counted the same parameters
     assert pd.isna(table.loc["b", "params"])
     assert table["macs"].isna().all()
 
@@ -47,6 +52,37 @@ def test_all_shows_failed_runs_with_status(results):
     table = make_table(load_records([results]), ["detector"], ["bin_0_1.mean3"], include_all=True)
     assert table.loc["c", "status"] == "failed"
     assert pd.isna(table.loc["c", "bin_0_1.mean3"])
+
+
+def test_default_rows_keep_apart_records_of_different_options(tmp_path):
+    write(tmp_path, "s3", severity=3, **{"bin_0_1.mean3": 0.6})
+    write(tmp_path, "s5", severity=5, **{"bin_0_1.mean3": 0.2})
+    table = make_table(load_records([tmp_path]), None, ["bin_0_1.mean3"])
+    assert table.index.names == ["detector", "tracker", "corruption", "corruption.severity"]
+    assert table["bin_0_1.mean3"].tolist() == [0.6, 0.2] and table["n"].tolist() == [1, 1]
+
+
+def test_rows_that_would_average_different_options_stop_the_report(tmp_path, capsys):
+    write(tmp_path, "s3", severity=3, **{"bin_0_1.mean3": 0.6})
+    write(tmp_path, "s5", severity=5, **{"bin_0_1.mean3": 0.2})
+    assert main([str(tmp_path), "--by", "detector", "--no-figures"]) == 2
+    error = capsys.readouterr().err.strip()
+    assert error.count("\n") == 0 and "differ in corruption.severity" in error
+
+
+def test_samples_are_shown_where_they_differ_from_the_record_count(tmp_path):
+    write(tmp_path, "k1", detector="a", **{"bin_0_1.mean3": 0.6, "n_samples": 767.0})
+    write(tmp_path, "k2", detector="b", **{"bin_0_1.mean3": 0.2, "n_samples": 64.0})
+    table = make_table(load_records([tmp_path]), None, ["bin_0_1.mean3"])
+    assert table[["n", "samples"]].values.tolist() == [[1, 767], [1, 64]]
+
+
+def test_markdown_has_readable_headers_percentages_and_the_best_in_bold(results):
+    markdown = to_markdown(make_table(load_records([results]), None, ["bin_0_1.mean3", "params"]))
+    header, _, *rows = markdown.splitlines()
+    assert "mean3 0–1 px (%)" in header and "params (M)" in header and "| n |" in header
+    assert "| **70.0 ± 14.1** |" in rows[0] and "| 50.0 |" in rows[1]  # one decimal, higher is better
+    assert rows[0].endswith("| 0.00 |") and rows[1].endswith("| – |")  # 10 parameters in millions
 
 
 def test_unknown_row_key_is_a_clear_error(results):
@@ -65,11 +101,10 @@ def test_command_writes_markdown_latex_csv_and_figure(results, capsys):
     assert "wrote" in capsys.readouterr().out
 
 
-def test_bins_figure_is_written_when_bins_exist(tmp_path):
+def test_bins_figure_is_written_as_pdf_svg_and_300_dpi_png(tmp_path):
     write(tmp_path, "k1", **{f"{b}.mean3": v for b, v in zip(("bin_0_1", "bin_1_5", "bin_5_20", "bin_gt_20"), (0.7, 0.2, 0.05, 0.05))})
     assert main([str(tmp_path)]) == 0
-    png = tmp_path / "report" / "bins_mean3.png"
-    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert_figure_files(tmp_path / "report" / "bins_mean3", ["share of mean3 x-errors (%)", "detector / tracker"])
 
 
 def test_no_records_is_a_clear_error(tmp_path, capsys):

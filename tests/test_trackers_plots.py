@@ -14,6 +14,7 @@ from benchbench.core.config import build_plugin
 from benchbench.plots.__main__ import main, tracker_label
 from benchbench.plots.trajectory import TrackedRun, corner_intervals, plot_trajectory
 from benchbench.plots.video import VERDICT_COLOURS, draw_tracked_frame, write_tracked_video
+from support.figures import assert_figure_files
 from support.planted_trajectories import plant, frames_table
 
 
@@ -43,8 +44,9 @@ def test_trajectory_command_draws_every_sequence(tmp_path):
     runs = tables(tmp_path)
     out = tmp_path / "fig11.png"
     assert main(["trajectory", str(runs[0]), str(runs[1] / "predictions.csv"), "--out", str(out)]) == 0
+    assert_figure_files(tmp_path / "fig11", ["D (mm)", "frame (number in the sequence)", "seq_b"])
     image = cv2.imread(str(out))
-    assert image is not None and image.shape[0] > 600  # two panels stacked
+    assert image is not None and image.shape[0] > 1500  # two panels of 3.2 in stacked, at 300 dpi
     # the raw line is red, tracked lines blue and green: all three colours are on the picture
     rgb = image[..., ::-1].astype(int)
     for colour in ((214, 39, 40), (31, 119, 180), (44, 160, 44)):
@@ -55,7 +57,7 @@ def test_trajectory_of_one_sequence_and_range(tmp_path):
     runs = tables(tmp_path)
     main(["trajectory", str(runs[0]), "--sequence", "seq_b", "--frames", "50:150"])
     image = cv2.imread(str(runs[0] / "trajectory.png"))
-    assert image is not None and image.shape[0] < 600  # one panel
+    assert image is not None and image.shape[0] < 1200  # one panel
 
 
 def test_legend_labels(tmp_path):

@@ -52,7 +52,8 @@ def build_parser() -> argparse.ArgumentParser:
         "the first run.",
     )
     trajectory.add_argument("runs", nargs="+", type=Path, help="predictions.csv/.parquet files or run folders")
-    trajectory.add_argument("--out", type=Path, help="PNG to write (default: trajectory.png beside the first table)")
+    trajectory.add_argument("--out", type=Path, help="figure to write as .pdf, .svg and .png "
+                            "(default: trajectory.* beside the first table)")
     trajectory.add_argument("--sequence", action="append", help="only this sequence (repeatable; default: all)")
     trajectory.add_argument("--frames", type=frame_range, help="frame range A:B (inclusive), e.g. 2700:3000")
     trajectory.add_argument("--label", action="append", help="legend name of each run in order (default: its tracker)")
@@ -72,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
         labels += [tracker_label(table) for table in tables[len(labels):]]
         runs = [TrackedRun(frames=read_frames(table), label=label) for table, label in zip(tables, labels)]
         out = args.out or tables[0].parent / "trajectory.png"
-        print(plot_trajectory(runs, out, sequences=args.sequence, frame_range=args.frames))
+        print("\n".join(map(str, plot_trajectory(runs, out, sequences=args.sequence, frame_range=args.frames))))
     except (FileNotFoundError, ValueError) as exc:
         print(f"benchbench.plots: {exc}", file=sys.stderr)
         return 2

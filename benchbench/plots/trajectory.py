@@ -13,6 +13,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from benchbench.metrics.sequence import displacements, text_column  # noqa: E402
+from benchbench.plots.save import save_figure  # noqa: E402
 
 RAW_COLOUR = "tab:red"
 GT_COLOUR = "black"
@@ -51,8 +52,8 @@ def plot_trajectory(
     path: str | Path,
     sequences: list[str] | None = None,
     frame_range: tuple[int, int] | None = None,
-) -> Path:
-    """A PNG with one panel per sequence: D of the raw detection, of each run's tracker, and ground truth."""
+) -> list[Path]:
+    """The figure (PDF, SVG, PNG at path's stem), one panel per sequence: D raw, per run's tracker, and truth."""
     if not runs:
         raise ValueError("no runs to plot")
     base = runs[0].frames
@@ -67,11 +68,9 @@ def plot_trajectory(
         draw_sequence(ax, runs, name, frame_range)
     handles, labels = axes[0, 0].get_legend_handles_labels()
     figure.legend(handles, labels, loc="outside upper center", fontsize=8, ncol=len(labels), frameon=False)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(path, dpi=120)
+    written = save_figure(figure, path)
     plt.close(figure)
-    return path
+    return written
 
 
 def sequence_rows(frames: pd.DataFrame, name: str, frame_range: tuple[int, int] | None) -> pd.DataFrame:
@@ -100,7 +99,7 @@ def draw_sequence(ax: plt.Axes, runs: list[TrackedRun], name: str, frame_range: 
     if d["D_gt_mm"].notna().any():
         ax.plot(frame, d["D_gt_mm"], color=GT_COLOUR, lw=1.0, ls="--", label="ground truth")
     ax.set_title(f"{name}: lateral displacement of the wheel on the rail (▼ inherited frames)", fontsize=10, loc="left")
-    ax.set_xlabel("frame")
+    ax.set_xlabel("frame (number in the sequence)")
     ax.set_ylabel("D (mm)")
     ax.grid(alpha=0.3)
     finite = np.concatenate([d[c].to_numpy() for c in ("D_gt_mm", "D_pred_mm")])

@@ -8,6 +8,9 @@ from __future__ import annotations
 
 import pandas as pd
 
+from benchbench.report.cells import MISSING
+from benchbench.report.grouping import aggregate, honest_by, row_statuses
+
 FPS_METRICS: dict[str, str] = {
     "throughput": "throughput_fps.b16",
     "latency": "latency_ms.p50",
@@ -16,7 +19,7 @@ FPS_METRICS: dict[str, str] = {
 """What a Tab. 5 FPS cell shows: batch-16 throughput (the paper's batch), 1000 / batch-1 median
 latency, or the end-to-end pipeline rate."""
 
-UNAVAILABLE = "unavailable"
+SIZE_METRICS: tuple[str, ...] = ("params", "macs", "flops", "macs.paper_counter")
 ACCURACY_METRICS: tuple[str, ...] = ("bin_0_1.mean3", "bin_0_1.P_w", "bin_0_1.P_r1", "err_px_mean.mean3")
 
 
@@ -52,30 +55,43 @@ def fps_values(frame: pd.DataFrame, fps: str) -> pd.Series:
     return 1000.0 / values if fps == "latency" else values
 
 
-def tab5(frame: pd.DataFrame, fps: str = "throughput") -> pd.DataFrame:
-    """Rows detectors; params (M), true MACs and FLOPs (G), the paper counter's MACs (G), FPS per backend variant.
+def networked(frame: pd.DataFrame) -> pd.Series:
+    """Per record: True where its detector is a network (some ok record of it counts parameters)."""
+    ok = frame[frame["status"] == "ok"]
+    with_params = set(ok.loc[pd.to_numeric(_column(ok, "params"), errors="coerce").notna(), "detector"])
+    return frame["detector"].isin(with_params)
 
-    Records of one detector and variant are averaged; a variant whose runs were all unavailable
-    shows 'unavailable'; a detector without a network (the classical baseline) has no MACs.
+
+def backend_and_precision(frame: pd.DataFrame) -> pd.DataFrame:
+    """The backend and precision (with its options) of each record; MISSING for a detector without a network."""
+    variant = backend_variant(frame)
+    backend = frame["backend"].astype(str)
+    precision = pd.Series([v.removeprefix(b).strip() for v, b in zip(variant, backend)], index=frame.index)
+    net = networked(frame)
+    return pd.DataFrame({"backend": backend.where(net, MISSING), "precision": precision.where(net, MISSING)})
+
+
+def tab5(frame: pd.DataFrame, fps: str = "throughput", include_all: bool = False) -> pd.DataFrame:
+    """Rows detector × backend × precision: n, params, true MACs and FLOPs, the paper counter's MACs, and FPS.
+
+    Only ok runs unless include_all (then with a status column); a detector without a network has
+    MISSING as backend and precision, and no sizes.
     """
     if frame.empty:
         raise ValueError("no records found")
-    data = frame.assign(variant=backend_variant(frame), fps=fps_values(frame, fps))
-    ok = data[data["status"] == "ok"]
-    sizes = pd.DataFrame(index=pd.Index(sorted(data["detector"].unique()), name="detector"))
-    for column, metric, unit in (("params (M)", "params", 1e6), ("MACs (G)", "macs", 1e9),
-                                 ("FLOPs (G)", "flops", 1e9), ("Tab. 5 counter (G)", "macs.paper_counter", 1e9)):
-        values = pd.to_numeric(_column(ok, metric), errors="coerce") / unit
-        sizes[column] = values.groupby(ok["detector"]).mean()
-    speeds = ok.pivot_table(index="detector", columns="variant", values="fps", aggfunc="mean")
-    unavailable = data[data["status"] == "unavailable"].groupby(["detector", "variant"]).size()
-    table = sizes.join(speeds.rename(columns=lambda v: f"FPS {v}"), how="left").astype(object)
-    for (detector, variant), _ in unavailable.items():
-        column = f"FPS {variant}"
-        if column not in table.columns:
-            table[column] = pd.Series(float("nan"), index=table.index, dtype=object)
-        if pd.isna(table.at[detector, column]):
-            table.at[detector, column] = UNAVAILABLE
+    data = frame if include_all else frame[frame["status"] == "ok"]
+    if data.empty:
+        raise ValueError(f"no ok records among {len(frame)} (use --all to show failed and unavailable runs)")
+    speed = f"fps.{fps}"
+    data = data.assign(**backend_and_precision(data), **{speed: fps_values(data, fps)})
+    # backend options are in the precision label; these others change a network's size or speed
+    options = [c for c in data.columns if c.startswith(("cfg.detector.", "cfg.speed.")) or c == "cfg.batch_size"]
+    keys = honest_by(data, ["detector", "backend", "precision"], options)
+    data = data.assign(**{m: float("nan") for m in SIZE_METRICS if m not in data.columns})
+    table = aggregate(data, keys, [*SIZE_METRICS, speed])
+    if include_all:
+        table.insert(0, "status", row_statuses(data, keys))
+    table.index.names = [c.removeprefix("cfg.") for c in keys]
     return table
 
 
@@ -84,26 +100,28 @@ def precision_changes(frame: pd.DataFrame, metrics: tuple[str, ...] = ACCURACY_M
     """Accuracy of every backend variant and its change against the `reference` variant's run on the same data.
 
     Runs are matched on detector, dataset (with its options), corruption (with severity), RoI and
-    tracker; a run without a matching reference shows no change.
+    tracker; a run without a matching reference (and a detector without a network) shows no change.
     """
-    data = frame[frame["status"] == "ok"].assign(variant=lambda f: backend_variant(f))
+    data = frame[frame["status"] == "ok"]
     if data.empty:
         raise ValueError("no ok records found")
-    same = [c for c in data.columns if c in ("detector", "dataset", "corruption", "roi", "tracker")
+    parts = backend_and_precision(data)
+    variant = (parts["backend"] + " " + parts["precision"]).where(parts["backend"] != MISSING, MISSING)
+    data = data.assign(variant=variant)
+    same = [c for c in data.columns if c in ("dataset", "corruption", "roi", "tracker")
             or c.startswith(("cfg.dataset.", "cfg.corruption.", "cfg.roi.", "cfg.tracker.", "cfg.detector."))
-            or c in ("cfg.seed", "cfg.limit")]
+            or c == "cfg.limit"]
     present = [m for m in metrics if m in data.columns]
     if not present:
         raise ValueError(f"records have none of the accuracy metrics {', '.join(metrics)}")
-    values = data[same + ["variant"] + present].copy()
-    values[present] = values[present].apply(pd.to_numeric, errors="coerce")
-    # missing options (None) must match each other, so they become a string too
-    keyed = values.assign(**{c: values[c].astype(object).fillna("-").astype(str) for c in same})
-    base = keyed[keyed["variant"] == reference].groupby(same)[present].mean()
-    table = keyed.groupby(same + ["variant"])[present].mean()
-    joined = table.join(base.add_prefix("ref."), on=same)
+    shown = [c for c in ("detector", "variant", "dataset", "corruption", "tracker") if c in data.columns]
+    keys = honest_by(data, shown, same)
+    flat = aggregate(data, keys, present).reset_index()
+    others = [k for k in keys if k != "variant"]
+    base = flat.loc[flat["variant"] == reference, others + present]
+    joined = flat.merge(base, on=others, how="left", suffixes=("", ".ref"))
     for metric in present:
-        joined[f"Δ {metric}"] = joined[metric] - joined[f"ref.{metric}"]
-    table = joined.drop(columns=[f"ref.{m}" for m in present]).reset_index()
-    keep = ["detector", "variant"] + [c for c in ("dataset", "corruption", "tracker") if c in table.columns]
-    return table[keep + present + [f"Δ {m}" for m in present]].set_index(["detector", "variant"])
+        joined[f"Δ {metric}"] = joined[metric] - joined[f"{metric}.ref"]
+    table = joined.drop(columns=[f"{m}.ref" for m in present]).set_index(keys)
+    table.index.names = [c.removeprefix("cfg.") for c in keys]
+    return table

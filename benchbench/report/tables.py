@@ -11,13 +11,15 @@ import pandas as pd
 
 from benchbench.metrics.bins import BIN_NAMES
 from benchbench.metrics.sequence import implausibility_table
+from benchbench.plots.save import save_figure
+from benchbench.report.cells import key_text, to_markdown
+from benchbench.report.grouping import aggregate, honest_by, row_statuses
+from benchbench.report.latex import to_latex
 from benchbench.run.records import iter_record_files, read_record
 from benchbench.run.summary import HEADLINE_METRICS
 
 DEFAULT_BY: tuple[str, ...] = ("detector", "tracker", "corruption")
 DEFAULT_METRICS: tuple[str, ...] = HEADLINE_METRICS
-MISSING = "–"
-"""How a value that a record does not have is shown: never as zero."""
 
 
 def flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -64,81 +66,74 @@ def resolve_column(frame: pd.DataFrame, name: str) -> str:
     return name
 
 
-def make_table(frame: pd.DataFrame, by: list[str], metrics: list[str], include_all: bool = False) -> pd.DataFrame:
-    """Rows chosen by `by`, columns `metrics`; records of one row are averaged; missing stays NaN."""
+def row_keys(data: pd.DataFrame, by: list[str] | None) -> list[str]:
+    """The columns rows are keyed by: `by`, or by default DEFAULT_BY plus every axis and option that varies.
+
+    Raises ValueError naming the options in which records of one row of an explicit `by` differ.
+    """
+    if by is None:
+        return honest_by(data, [c for c in DEFAULT_BY if c in data.columns])
+    columns = [resolve_column(data, b) for b in by]
+    unknown = [b for b, c in zip(by, columns) if c not in data.columns]
+    if unknown:
+        raise ValueError(f"--by {', '.join(unknown)}: no such column; records have axes and cfg.* options")
+    extra = honest_by(data, columns)[len(columns):]
+    if extra:
+        raise ValueError(f"--by {','.join(by)} would average records that differ in "
+                         f"{', '.join(c.removeprefix('cfg.') for c in extra)}: add them to --by or leave --by out")
+    return columns
+
+
+def make_table(frame: pd.DataFrame, by: list[str] | None, metrics: list[str],
+               include_all: bool = False) -> pd.DataFrame:
+    """Rows keyed by `by` (None: every axis and option that varies), n, and each metric's mean (± std over seeds)."""
     if frame.empty:
         raise ValueError("no records found")
     data = frame if include_all else frame[frame["status"] == "ok"]
     if data.empty:
         raise ValueError(f"no ok records among {len(frame)} (use --all to show failed and unavailable runs)")
-    by_cols = [resolve_column(data, b) for b in by]
-    unknown = [b for b, c in zip(by, by_cols) if c not in data.columns]
-    if unknown:
-        raise ValueError(f"--by {', '.join(unknown)}: no such column; records have axes and cfg.* options")
-    data = data.copy()
-    for metric in metrics:
-        if resolve_column(data, metric) not in data.columns:
-            data[metric] = float("nan")
-    metric_cols = [resolve_column(data, m) for m in metrics]
-    data[metric_cols] = data[metric_cols].apply(pd.to_numeric, errors="coerce")
-    grouped = data.groupby(by_cols, dropna=False, sort=True)
-    table = grouped[metric_cols].mean()
-    table.columns = metrics
+    keys = row_keys(data, by)
+    data = data.assign(**{m: float("nan") for m in metrics if resolve_column(data, m) not in data.columns})
+    table = aggregate(data.rename(columns={resolve_column(data, m): m for m in metrics}), keys, metrics)
     if include_all:
-        table.insert(0, "status", grouped["status"].agg(lambda s: "/".join(sorted(set(s)))))
-    table.index.names = by
+        table.insert(0, "status", row_statuses(data, keys))
+    table.index.names = [c.removeprefix("cfg.") for c in keys]
     return table
 
 
 def tab4(frame: pd.DataFrame) -> pd.DataFrame:
     """Tab. 4 of the paper: per sequence, detector and tracker, frames and implausible detections."""
-    tables = []
-    for _, row in frame[frame["status"] == "ok"].iterrows():
-        per_sequence = {key: value for key, value in row.items() if "@" in str(key) and pd.notna(value)}
-        if per_sequence:
-            table = implausibility_table(per_sequence).reset_index()
-            table["detector"], table["tracker"] = row["detector"], row["tracker"]
-            tables.append(table)
-    if not tables:
+    ok = frame[frame["status"] == "ok"]
+    per_sequence = [{k: v for k, v in row.items() if "@" in str(k) and pd.notna(v)} for _, row in ok.iterrows()]
+    has = pd.Series([bool(p) for p in per_sequence], index=ok.index, dtype=bool)
+    if not has.any():
         raise ValueError("no ok records of sequences (run e.g. python -m benchbench dataset=synthetic_sequences)")
-    return pd.concat(tables).groupby(["sequence", "detector", "tracker"], sort=True).mean()
+    keys = honest_by(ok[has], ["detector", "tracker"])
+    tables = [implausibility_table(values).reset_index().assign(**{c: row[c] for c in keys})
+              for (_, row), values in zip(ok.iterrows(), per_sequence) if values]
+    rows = pd.concat(tables)
+    metrics = [c for c in rows.columns if c != "sequence" and c not in keys]
+    table = aggregate(rows, ["sequence"] + keys, metrics)
+    table.index.names = [c.removeprefix("cfg.") for c in table.index.names]
+    return table
 
 
-def write_tables(table: pd.DataFrame, out_dir: Path, stem: str = "table") -> list[Path]:
-    """The table as Markdown, LaTeX and CSV; missing values written as such, not as zero."""
+def write_tables(table: pd.DataFrame, out_dir: Path, stem: str = "table", best_within: str | None = None) -> list[Path]:
+    """The table as Markdown and LaTeX (readable, rounded, best in bold) and CSV (raw); missing never zero."""
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = [out_dir / f"{stem}.md", out_dir / f"{stem}.tex", out_dir / f"{stem}.csv"]
-    paths[0].write_text(to_markdown(table) + "\n")
-    paths[1].write_text(table.to_latex(na_rep=MISSING, float_format=_latex_float, escape=True))
+    paths[0].write_text(to_markdown(table, best_within) + "\n")
+    paths[1].write_text(to_latex(table, best_within))
     table.to_csv(paths[2], na_rep="")
     return paths
 
 
-def to_markdown(table: pd.DataFrame) -> str:
-    """Markdown with 4 significant digits and MISSING for values a record lacks."""
-    shown = table.reset_index().map(lambda v: MISSING if _isnan(v) else (f"{v:.4g}" if isinstance(v, float) else v))
-    return shown.to_markdown(index=False)
+BIN_LABELS: tuple[str, ...] = ("0–1 px", "1–5 px", "5–20 px", "miss (> 20 px)")
+BIN_COLOURS: tuple[str, ...] = ("#2b8a3e", "#74b816", "#f59f00", "#e03131")
 
 
-def _isnan(value: Any) -> bool:
-    """True for float NaN (and None)."""
-    return value is None or (isinstance(value, float) and value != value)
-
-
-def _label(value: Any) -> str:
-    """A row key as text: MISSING for NaN, whole floats without their .0."""
-    if _isnan(value):
-        return MISSING
-    return str(int(value)) if isinstance(value, float) and value.is_integer() else str(value)
-
-
-def _latex_float(value: float) -> str:
-    """4 significant digits."""
-    return f"{value:.4g}"
-
-
-def bins_figure(frame: pd.DataFrame, by: list[str], point: str, path: Path) -> Path | None:
-    """Stacked bars of the x-error bins of one point (or mean3) per row, like Fig. 9 and 13; None if no bins."""
+def bins_figure(frame: pd.DataFrame, by: list[str] | None, point: str, path: Path) -> list[Path]:
+    """Stacked bars of the x-error bins of one point (or mean3) per row, like Fig. 9 and 13; [] if no bins."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -147,24 +142,24 @@ def bins_figure(frame: pd.DataFrame, by: list[str], point: str, path: Path) -> P
     columns = [f"{b}.{point}" for b in BIN_NAMES]
     table = make_table(frame, by, columns)
     if table[columns].isna().all().all():
-        return None
-    labels = [" / ".join(map(_label, idx if isinstance(idx, tuple) else (idx,))) for idx in table.index]
+        return []
+    labels = [" / ".join(map(key_text, idx if isinstance(idx, tuple) else (idx,))) for idx in table.index]
     fig, ax = plt.subplots(figsize=(max(6, 0.9 * len(labels) + 2), 4))
     bottom = pd.Series(0.0, index=table.index)
-    for column, name, colour in zip(columns, ("0-1 px", "1-5 px", "5-20 px", "miss"), ("#2b8a3e", "#74b816", "#f59f00", "#e03131")):
+    for column, name, colour in zip(columns, BIN_LABELS, BIN_COLOURS):
         values = table[column].fillna(0.0) * 100
         ax.bar(labels, values, bottom=bottom, label=name, color=colour)
         bottom = bottom + values
-    ax.set_ylabel(f"share of {point} x-errors [%]")
-    ax.set_xlabel(" / ".join(by))
+    ax.set_ylabel(f"share of {point} x-errors (%)")
+    ax.set_xlabel(" / ".join(table.index.names))
     ax.set_ylim(0, 100)
     # Outside the axes: bars reach 100%, so any corner inside would hide one of them.
-    ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8)
+    ax.legend(title="|x error|", loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8)
     plt.setp(ax.get_xticklabels(), rotation=30, ha="right", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    written = save_figure(fig, path)
     plt.close(fig)
-    return path
+    return written
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -172,13 +167,15 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m benchbench.report",
         description="Read benchbench run records (JSON, searched recursively) into one table and write it "
-        "as Markdown, LaTeX and CSV, plus PNG figures of the error bins. Records of the same row are "
-        "averaged; a metric a record lacks is shown as '–', never as zero.",
+        "as Markdown and LaTeX (readable headers, percentages, best in bold) and CSV (raw values), plus the "
+        "error-bin figures as PDF, SVG and PNG. Only records whose configs differ in nothing but the seed "
+        "share a row (mean ± std, n records); a metric a record lacks is shown as '–', never as zero.",
     )
     parser.add_argument("paths", nargs="+", help="record files or folders holding them (e.g. results/)")
-    parser.add_argument("--by", default=",".join(DEFAULT_BY), help="comma-separated row keys: axes (detector, "
-                        "tracker, corruption, backend, dataset, roi) or config options (corruption.severity); "
-                        "default: %(default)s")
+    parser.add_argument("--by", default=None, help="comma-separated row keys: axes (detector, tracker, corruption, "
+                        "backend, dataset, roi) or config options (corruption.severity); the report stops if "
+                        "records of one row would differ in another option. Default: "
+                        f"{','.join(DEFAULT_BY)} plus every axis and option that varies among the records")
     parser.add_argument("--metrics", default=",".join(DEFAULT_METRICS), help="comma-separated metric names "
                         "(DESIGN.md: bin_0_1.P_w, implausible_rate, macs, ...); default: %(default)s")
     parser.add_argument("--out", type=Path, default=None, help="folder for table.md/.tex/.csv and figures "
@@ -188,8 +185,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--table", choices=("metrics", "tab4", "tab5", "precision"), default="metrics",
                         help="metrics: the --by/--metrics table; tab4: the paper's Tab. 4 (rows sequence × detector "
                         "× tracker; frames, implausible detections and rates per rule, tracker verdicts, "
-                        "displacement RMSE); tab5: the paper's Tab. 5 (rows detectors; params, "
-                        "MACs, FLOPs, FPS per backend and precision); precision: accuracy of each backend/precision "
+                        "displacement RMSE); tab5: the paper's Tab. 5 (rows detector × backend × "
+                        "precision; params, MACs, FLOPs, FPS; '–' as backend of a detector without a network); precision: accuracy of each backend/precision "
                         "and its change against pytorch fp32 on the same data (default: %(default)s)")
     parser.add_argument("--fps", choices=("throughput", "latency", "pipeline"), default="throughput",
                         help="what Tab. 5's FPS shows: batch-16 throughput (the paper's batch), 1000 / batch-1 "
@@ -197,23 +194,26 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         frame = load_records(args.paths)
+        by = _split(args.by) if args.by else None
         if args.table == "metrics":
-            table = make_table(frame, _split(args.by), _split(args.metrics), include_all=args.all)
+            table = make_table(frame, by, _split(args.metrics), include_all=args.all)
         elif args.table == "tab4":
             table = tab4(frame)
         else:
             from benchbench.report.tab5 import precision_changes, tab5
 
-            table = tab5(frame, args.fps) if args.table == "tab5" else precision_changes(frame)
+            table = tab5(frame, args.fps, args.all) if args.table == "tab5" else precision_changes(frame)
     except (ValueError, FileNotFoundError) as exc:
         print(f"benchbench.report: {exc}", file=sys.stderr)
         return 2
     out = args.out or Path(args.paths[0]) / "report"
-    written = write_tables(table, out, "table" if args.table == "metrics" else args.table)
+    # Tab. 4's rows of different sequences are not comparable: its best is per sequence
+    best_within = "sequence" if args.table == "tab4" else None
+    written = write_tables(table, out, "table" if args.table == "metrics" else args.table, best_within)
     if not args.no_figures and args.table == "metrics":
         for point in ("mean3", "P_w", "P_r1"):
-            written.extend(p for p in [bins_figure(frame, _split(args.by), point, out / f"bins_{point}.png")] if p)
-    print(to_markdown(table))
+            written.extend(bins_figure(frame, by, point, out / f"bins_{point}"))
+    print(to_markdown(table, best_within))
     print("\nwrote " + ", ".join(map(str, written)))
     return 0
 
