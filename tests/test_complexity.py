@@ -1,4 +1,4 @@
-"""The MAC counter against hand-computed layers, torch's own counter and paper-notes.md; Tab. 5 from records."""
+"""The MAC counter against hand-computed layers, torch's own counter and the authors' published figures; Tab. 5 from records."""
 
 from __future__ import annotations
 
@@ -110,9 +110,9 @@ def test_learned_detector_complexity_counts_its_network() -> None:
 @pytest.mark.parametrize(
     "module, cls, params, true_macs, paper_counter",
     [
-        # paper-notes.md: measured 2,859,643 params and 1.43 G true MACs; Tab. 5 printed 5.51 G
+        # the authors' code measures 2,859,643 params and 1.43 G true MACs; Tab. 5 printed 5.51 G
         ("benchbench.nn.lightpointnet", "LightPointNet", 2.86e6, 1.43e9, 5.51e9),
-        # paper-notes.md: 33,996,099 params and 7.25 G true MACs; Tab. 5 printed 12.90 G
+        # the authors' code: 33,996,099 params and 7.25 G true MACs; Tab. 5 printed 12.90 G
         ("benchbench.nn.poseresnet", "PoseResNet", 34.00e6, 7.25e9, 12.90e9),
     ],
 )

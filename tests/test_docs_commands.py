@@ -2,7 +2,8 @@
 
 The quick ones (help, config printing, listing, reports from the committed records) run in the
 default suite; runs, sweeps and training are marked slow. Install commands (`pip ...`) are what
-tests/test_package.py and the example-plugin tests exercise, in fresh venvs; here they are skipped.
+tests/test_package.py and the example-plugin tests exercise, in fresh venvs, and `python -m pytest`
+is this suite: both are skipped here.
 They run in a scratch folder holding links to the project's folders and a copy of the reference
 records, so that nothing they write lands in the project.
 """
@@ -41,6 +42,8 @@ def documented() -> list:
             marks = [] if any(q in command for q in QUICK) else [pytest.mark.slow]
             if command.startswith("pip "):
                 marks.append(pytest.mark.skip(reason="installs packages: see tests/test_package.py"))
+            elif command.startswith("python -m pytest"):
+                marks.append(pytest.mark.skip(reason="the test suite itself"))
             params.append(pytest.param(command, id=f"{path.name}:{k}", marks=marks))
     return params
 

@@ -9,7 +9,7 @@ Points here are three (x, y) pairs in pixels, rows P_w, P_r1, P_r2, as nested Py
 (`ndarray.tolist()`): a frame update must stay in the microseconds, and scalar arithmetic on
 lists is several times faster than on small numpy arrays.
 
-Readings of Tab. 3 that the table leaves open (see ../shared/paper-notes.md):
+Readings of Tab. 3 that the table leaves open:
 - TH1 = 5 mm, TH0 = 10 mm (the text swaps the names): for rules 1–3 an indicator above TH1 has the
   frame corrected (mean of the previous and current points), above TH0 rejected (the previous
   points are inherited). Rules 4 and 5 have TH0 only.

@@ -3,7 +3,7 @@
 Input is the runner's per-frame table (benchbench.core.frames): one row per frame with `sequence`,
 `frame`, `time_s`, `fps`, `mm_per_px`, `corner_case` ("" outside marked intervals), the point
 columns of `gt` (NaN where unlabelled), `raw` (the detector) and `pred` (the tracker), `verdict`
-and `fired_rules`. Names are flat (DESIGN.md); `<name>@<sequence>` is the same metric on one sequence.
+and `fired_rules`. Names are flat (README.md, "What a run writes"); `<name>@<sequence>` is the same metric on one sequence.
 
 - implausible_rate (and .rule1 … .rule5): share of frames whose RAW detection breaks a rule at
   TH0, counted as the paper's Tab. 4 counts it: by the rule engine run on the raw detections (so a

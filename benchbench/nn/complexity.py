@@ -25,7 +25,7 @@ from benchbench.core.contracts import Detector, LearnedDetector
 NORM_MACS_PER_ELEMENT = 2
 """Normalisation as evaluated unfused, (x − mean) · (gamma / std) + beta: two multiply-adds per
 element. This is the usual convention (thop's) and the one behind the true figures of
-paper-notes.md (1.43 G for LightPointNet, 7.25 G for PoseResNet-50)."""
+the authors' code (1.43 G for LightPointNet, 7.25 G for PoseResNet-50)."""
 
 NORM_TYPES: tuple[type[nn.Module], ...] = (
     nn.modules.batchnorm._BatchNorm,

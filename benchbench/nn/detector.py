@@ -96,7 +96,7 @@ class TorchPointDetector(LearnedDetector):
                 return candidate
         raise MissingWeights(
             f"detector {name!r} has no trained weights: train them with `{self.train_command()}` "
-            f"({self.train_estimate} on this machine), or pass detector.weights=PATH, "
+            f"({self.train_estimate} on a 2-core Xeon CPU), or pass detector.weights=PATH, "
             f"or set detector.auto_train=true"
         )
 

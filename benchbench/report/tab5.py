@@ -1,7 +1,7 @@
 """Tab. 5 of the paper from run records: complexity and speed per detector and backend, and precision changes.
 
 Both functions take the records DataFrame of `benchbench.report.tables.load_records` (axes as columns,
-config options as cfg.<axis>.<option>, metrics by their DESIGN.md names).
+config options as cfg.<axis>.<option>, metrics by their record names).
 """
 
 from __future__ import annotations

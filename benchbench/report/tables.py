@@ -177,7 +177,7 @@ def main(argv: list[str] | None = None) -> int:
                         "records of one row would differ in another option. Default: "
                         f"{','.join(DEFAULT_BY)} plus every axis and option that varies among the records")
     parser.add_argument("--metrics", default=",".join(DEFAULT_METRICS), help="comma-separated metric names "
-                        "(DESIGN.md: bin_0_1.P_w, implausible_rate, macs, ...); default: %(default)s")
+                        "(as in a record: bin_0_1.P_w, implausible_rate, macs, ...); default: %(default)s")
     parser.add_argument("--out", type=Path, default=None, help="folder for table.md/.tex/.csv and figures "
                         "(default: <first path>/report)")
     parser.add_argument("--all", action="store_true", help="include failed and unavailable runs, with a status column")

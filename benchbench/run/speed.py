@@ -1,6 +1,6 @@
 """Speed of a detector: latency at batch 1, throughput at batch B, and the end-to-end pipeline rate.
 
-Timings use time.perf_counter after warm-up calls. Metric names as DESIGN.md: latency_ms.p50,
+Timings use time.perf_counter after warm-up calls. Metric names: latency_ms.p50,
 latency_ms.p95, throughput_fps.b16, pipeline_fps (and threads, the backend's thread count).
 """
 

@@ -39,7 +39,7 @@ SELECTION_METRIC = "err_px_mean.mean3"
 
 @dataclass
 class TrainProfile:
-    """How long and how hard to train; `quick` for tests, `full` sized for this machine's CPU."""
+    """How long and how hard to train; `quick` for tests, `full` sized for a 2-core CPU."""
 
     epochs: int = 10
     milestones: list[float] = field(default_factory=lambda: [0.5, 0.8])
