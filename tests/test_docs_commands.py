@@ -1,9 +1,9 @@
 """Every command shown in README.md and docs/ runs: the fenced ```bash blocks, line by line.
 
 The quick ones (help, config printing, listing, reports from the committed records) run in the
-default suite; runs, sweeps and training are marked slow. Install commands (`pip ...`) are what
-tests/test_package.py and the example-plugin tests exercise, in fresh venvs, and `python -m pytest`
-is this suite: both are skipped here.
+default suite; runs, sweeps and training are marked slow. A `pip install` of a folder installs it
+into a fresh venv, and the commands after it in the same document run in that venv, so nothing is
+installed into the environment under test; `python -m pytest` is this suite, and is skipped.
 They run in a scratch folder holding links to the project's folders and a copy of the reference
 records, so that nothing they write lands in the project.
 """
@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from support.venvs import REPO
+from support.venvs import REPO, make_venv
 
 DOCUMENTS = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
 QUICK = ("--help", "--cfg job", "benchbench.list", "benchbench.report", "checkpoints show")
@@ -34,17 +34,25 @@ def shell_commands(path: Path) -> list[str]:
     return [line for line in lines if line and not line.startswith("#")]
 
 
+def installed_folders(command: str) -> list[str]:
+    """The folders a `pip install [-e] FOLDER ...` command installs (empty for any other command)."""
+    argv = shlex.split(command)
+    if argv[:2] != ["pip", "install"]:
+        return []
+    return [arg for arg in argv[2:] if not arg.startswith("-")]
+
+
 def documented() -> list:
-    """One pytest param per documented command, marked slow unless it is quick."""
+    """One pytest param per documented command, with the folders pip-installed before it in its document."""
     params = []
     for path in DOCUMENTS:
+        installs: list[str] = []
         for k, command in enumerate(shell_commands(path)):
+            installs = installs + installed_folders(command)
             marks = [] if any(q in command for q in QUICK) else [pytest.mark.slow]
-            if command.startswith("pip "):
-                marks.append(pytest.mark.skip(reason="installs packages: see tests/test_package.py"))
-            elif command.startswith("python -m pytest"):
+            if command.startswith("python -m pytest"):
                 marks.append(pytest.mark.skip(reason="the test suite itself"))
-            params.append(pytest.param(command, id=f"{path.name}:{k}", marks=marks))
+            params.append(pytest.param(command, tuple(installs), id=f"{path.name}:{k}", marks=marks))
     return params
 
 
@@ -60,10 +68,15 @@ def test_the_documents_show_commands() -> None:
     assert len(shell_commands(REPO / "README.md")) >= 8
 
 
-@pytest.mark.parametrize("command", documented())
-def test_a_documented_command_runs(command: str, scratch: Path) -> None:
+@pytest.mark.parametrize(("command", "installs"), documented())
+def test_a_documented_command_runs(command: str, installs: tuple[str, ...], scratch: Path) -> None:
+    python = Path(sys.executable)
+    if installs:
+        python = make_venv(scratch / "venv", *(REPO / folder for folder in installs))
+    if installed_folders(command):
+        return  # the install itself: make_venv has done it, and raises where it fails
     argv = shlex.split(command)
     assert argv[0] in ("python", "benchbench"), f"not a benchbench command: {command}"
-    argv[0:1] = [sys.executable] if argv[0] == "python" else [str(Path(sys.executable).with_name("benchbench"))]
+    argv[0:1] = [str(python)] if argv[0] == "python" else [str(python.with_name("benchbench"))]
     result = subprocess.run(argv, cwd=scratch, capture_output=True, text=True, timeout=3600)
     assert result.returncode == 0, f"{command}\n{result.stdout[-2000:]}\n{result.stderr[-3000:]}"
