@@ -58,7 +58,7 @@ def test_plugins_are_found_and_configurable():
 
 
 def test_bad_configs_are_refused():
-    with pytest.raises(ValueError, match="unknown rules"):
+    with pytest.raises(ValueError, match="rules among rule1"):
         rule_engine(rules=["rule6"])
     with pytest.raises(ValueError, match="th1_mm"):
         rule_engine(th1_mm=12.0, th0_mm=10.0)

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import sys
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Iterable
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
 
 from benchbench.core.contracts import Plugin
+from benchbench.core.ranges import ConfigProblem, at_least, found, raise_if_any
 from benchbench.core.registry import AXES, LoadedPlugin, PluginError, load_plugins
 
 
@@ -33,6 +34,11 @@ class SpeedConfig:
     warmup: int = 5
     repeats: int = 30
     batch: int = 16
+
+    def check(self) -> list[ConfigProblem]:
+        """Counts the measurement can work with."""
+        return found(at_least("warmup", self.warmup, 0, integer=True), at_least("repeats", self.repeats, 1, integer=True),
+                     at_least("batch", self.batch, 1, integer=True))
 
 
 @dataclass
@@ -79,15 +85,48 @@ def register_configs(warn: bool = True) -> list[LoadedPlugin]:
     return loaded
 
 
-def build_plugin(axis: str, cfg: DictConfig | dict[str, Any]) -> Plugin:
-    """Instantiate the plugin a config node names, with that node as its typed config."""
+def run_option_problems(cfg: DictConfig) -> list[ConfigProblem]:
+    """The run's own options outside their ranges (seed, batch_size, limit, speed.*)."""
+    speed = OmegaConf.to_object(cfg.speed)
+    assert isinstance(speed, SpeedConfig)
+    return found(
+        at_least("seed", cfg.seed, 0, integer=True),
+        at_least("batch_size", cfg.batch_size, 1, integer=True),
+        None if cfg.limit is None else at_least("limit", cfg.limit, 1, integer=True),
+    ) + [p.under("speed") for p in speed.check()]
+
+
+def check_run_config(cfg: DictConfig, axes: Iterable[str]) -> None:
+    """Raise one ConfigError naming every value of a run's config out of its range, before anything is built."""
+    problems = run_option_problems(cfg)
+    for axis in axes:
+        problems.extend(config_problems(axis, typed_config(axis, cfg[axis])))
+    raise_if_any(problems)
+
+
+def config_problems(axis: str, config: Any) -> list[ConfigProblem]:
+    """A plugin config's values out of range, keyed under its axis."""
+    # a third-party Config that is a plain dataclass, not a PluginConfig, has no ranges to check
+    check = getattr(config, "check", None)
+    return [p.under(axis) for p in check()] if check is not None else []
+
+
+def typed_config(axis: str, cfg: DictConfig | dict[str, Any]) -> Any:
+    """The typed config of the plugin a config node names: its Config dataclass with the node merged in."""
     from benchbench.core.registry import get_plugin_class
 
     node = cfg if isinstance(cfg, DictConfig) else OmegaConf.create(cfg)
     name = node.get("name")
     if not name:
         raise PluginError(f"{axis} config has no 'name'; choose one with {axis}=<name>")
-    cls = get_plugin_class(axis, name)
-    typed = OmegaConf.merge(OmegaConf.structured(cls.Config), node)
-    return cls(OmegaConf.to_object(typed))
+    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(get_plugin_class(axis, name).Config), node))
+
+
+def build_plugin(axis: str, cfg: DictConfig | dict[str, Any]) -> Plugin:
+    """Instantiate the plugin a config node names, with that node as its typed config, once its values are in range."""
+    from benchbench.core.registry import get_plugin_class
+
+    config = typed_config(axis, cfg)
+    raise_if_any(config_problems(axis, config))
+    return get_plugin_class(axis, config.name)(config)
 

@@ -12,12 +12,20 @@ from typing import Any, Callable, ClassVar, Iterator, Literal, Sequence
 
 import numpy as np
 
+from benchbench.core.ranges import ConfigProblem, at_least, between, found
+
 
 @dataclass
 class PluginConfig:
     """Fields every plugin config has; `name` is filled in by the registry with the entry-point name."""
 
     name: str = ""
+
+    def check(self) -> list[ConfigProblem]:
+        """The values of this config outside their ranges (keys relative to the plugin's node)."""
+        # cooperative: a config mixing in another dataclass with its own check() (PlausibilityConfig) gets both
+        inherited = getattr(super(), "check", None)
+        return inherited() if inherited is not None else []
 
 
 class Plugin:
@@ -82,6 +90,10 @@ class CorruptionConfig(PluginConfig):
 
     severity: int = 3
 
+    def check(self) -> list[ConfigProblem]:
+        """Severity 1..5 for every corruption, third-party ones included, before any image is corrupted."""
+        return [*super().check(), *found(between("severity", self.severity, 1, 5, integer=True))]
+
 
 class Corruption(Plugin):
     """(image, severity, rng, keypoints) -> (image, keypoints); photometric ones keep the keypoints."""
@@ -112,6 +124,10 @@ class RoiConfig(PluginConfig):
 
     calibration_frames: int = 1
     """How many first frames of a sequence the runner passes to calibrate()."""
+
+    def check(self) -> list[ConfigProblem]:
+        """At least one calibration frame."""
+        return [*super().check(), *found(at_least("calibration_frames", self.calibration_frames, 1, integer=True))]
 
 
 class RoiLocator(Plugin):

@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 from typing import Sequence
 
 from benchbench.core.contracts import VERDICTS
+from benchbench.core.ranges import ConfigProblem, at_least, found, one_of, positive, positive_range, raise_if_any
 
 RULES: tuple[str, ...] = ("rule1", "rule2", "rule3", "rule4", "rule5")
 RELATIVE_RULES: frozenset[str] = frozenset({"rule2", "rule4", "rule5"})
@@ -73,6 +74,17 @@ class PlausibilityConfig:
     """The rules that are checked (an ablation leaves some out)."""
     reacquire_frames: int = 3
     """Rejected detections in a row, plausible among themselves, after which tracking restarts (0: never)."""
+
+    def check(self) -> list[ConfigProblem]:
+        """Thresholds positive with th1_mm <= th0_mm, known rules and rule-5 signal."""
+        unknown = sorted(set(self.rules) - set(RULES))
+        return positive_range("th1_mm", self.th1_mm, "th0_mm", self.th0_mm) + found(
+            positive("a_ymax_m_s2", self.a_ymax_m_s2),
+            at_least("rule4_deadband_mm", self.rule4_deadband_mm, 0),
+            one_of("rule5_signal", self.rule5_signal, RULE5_SIGNALS),
+            ConfigProblem("rules", list(self.rules), "rules among " + ", ".join(RULES)) if unknown else None,
+            at_least("reacquire_frames", self.reacquire_frames, 0, integer=True),
+        )
 
 
 @dataclass(frozen=True)
@@ -158,13 +170,8 @@ class Rules:
     """The enabled rules of one config, checked on a detection against the previous frame's points."""
 
     def __init__(self, config: PlausibilityConfig) -> None:
-        unknown = sorted(set(config.rules) - set(RULES))
-        if unknown:
-            raise ValueError(f"unknown rules {unknown}; rules are {', '.join(RULES)}")
-        if not 0.0 < config.th1_mm <= config.th0_mm:
-            raise ValueError(f"need 0 < th1_mm <= th0_mm, got th1_mm={config.th1_mm}, th0_mm={config.th0_mm}")
-        if config.rule5_signal not in RULE5_SIGNALS:
-            raise ValueError(f"rule5_signal must be one of {RULE5_SIGNALS}, got {config.rule5_signal!r}")
+        # the metrics replay the rules on a bare PlausibilityConfig, which no build_plugin has checked
+        raise_if_any(config.check())
         self.config = config
         self.enabled = tuple(rule in config.rules for rule in RULES)
 

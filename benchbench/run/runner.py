@@ -17,7 +17,7 @@ import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
-from benchbench.core.config import build_plugin
+from benchbench.core.config import build_plugin, check_run_config
 from benchbench.core.contracts import (
     Backend,
     BackendUnavailable,
@@ -104,6 +104,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict[str, Any]:
     }
     fingerprints: dict[str, str] = {}
     try:
+        check_run_config(cfg, PIPELINE_AXES)
         stages = build_stages(cfg)
         fingerprints = stages.fingerprints()
         record["key"] = run_key(config, fingerprints)

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from benchbench.core.contracts import Corruption, CorruptionConfig
+from benchbench.core.ranges import ConfigProblem, found
 
 PHOTOMETRIC: tuple[str, ...] = (
     "gaussian_noise", "shot_noise", "impulse_noise", "defocus_blur", "motion_blur",
@@ -29,6 +30,13 @@ class Mixed(Corruption):
         members: list[Any] = field(default_factory=lambda: list(PHOTOMETRIC))
         severity_range: list[int] | None = field(default_factory=lambda: [1, 3])
         """Inclusive [low, high] the severity is drawn from (paper: 1..3)."""
+
+        def check(self) -> list[ConfigProblem]:
+            """A severity range within 1..5, low first."""
+            bounds = self.severity_range
+            ok = bounds is None or (len(bounds) == 2 and 1 <= bounds[0] <= bounds[1] <= 5)
+            expected = "[low, high] with 1 <= low <= high <= 5"
+            return [*super().check(), *found(None if ok else ConfigProblem("severity_range", bounds, expected))]
 
     def __init__(self, config: Config) -> None:
         from benchbench.core.config import build_plugin

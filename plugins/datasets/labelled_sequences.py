@@ -7,15 +7,15 @@ from dataclasses import dataclass
 from typing import Iterator
 
 from benchbench.core.contracts import Dataset, PluginConfig, Sample
+from benchbench.core.ranges import ConfigProblem, at_least, found, one_of
 from benchbench.data.sequence_layout import SequenceRecord, scan_sequences, sequence_samples
 
 KINDS = ("full", "crop")
 
 
-def check_kind(kind: str, plugin: str) -> None:
-    """Refuse an unknown kind with the ones that exist."""
-    if kind not in KINDS:
-        raise ValueError(f"{plugin} kind must be one of {', '.join(KINDS)}, got {kind!r}")
+def sequence_problems(kind: str, frames_limit: int) -> list[ConfigProblem]:
+    """What the sequence datasets share: a known kind, a frame limit >= 0."""
+    return found(one_of("kind", kind, KINDS), at_least("frames_limit", frames_limit, 0, integer=True))
 
 
 class LabelledSequences(Dataset):
@@ -32,9 +32,12 @@ class LabelledSequences(Dataset):
         frames_limit: int = 0
         """Only the first N frames of each sequence (0: all)."""
 
+        def check(self) -> list[ConfigProblem]:
+            """A known kind and a frame limit >= 0."""
+            return [*super().check(), *sequence_problems(self.kind, self.frames_limit)]
+
     def __init__(self, config: "LabelledSequences.Config") -> None:
         super().__init__(config)
-        check_kind(config.kind, "labelled_sequences")
         self.records: list[SequenceRecord] = scan_sequences(config.root, config.sequence)
 
     def __len__(self) -> int:

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Iterator
 
 from benchbench.core.contracts import Dataset, PluginConfig, Sample, SampleMeta
+from benchbench.core.ranges import ConfigProblem, found, positive
 from benchbench.data.labelme import ImageError, LabelMeRecord, layout_help, read_image, scan_split
 from benchbench.core.problems import BadInputError, Problem
 
@@ -25,6 +26,10 @@ class LabelMeStills(Dataset):
         """Scale where a label does not carry its own (the paper: 0.78 mm/px)."""
         suffix: str = "256"
         """Folder suffix after the split name: '256' for RoI crops, 'full' for generated full frames."""
+
+        def check(self) -> list[ConfigProblem]:
+            """A finite, positive default scale."""
+            return [*super().check(), *found(positive("mm_per_px", self.mm_per_px))]
 
     def __init__(self, config: "LabelMeStills.Config", check_images: bool = True) -> None:
         super().__init__(config)

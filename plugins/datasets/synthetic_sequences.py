@@ -9,7 +9,8 @@ from benchbench.core.contracts import Dataset, PluginConfig, Sample
 from benchbench.data.sequence_layout import scan_sequences, sequence_samples
 from benchbench.data.synthetic.sequence_gen import generate_sequence, sequences_root
 from benchbench.data.synthetic.sequences import SEQUENCES, SequencesSpec
-from benchbench_plugins.datasets.labelled_sequences import check_kind
+from benchbench.core.ranges import ConfigProblem, at_least, found, one_of, positive, positive_range
+from benchbench_plugins.datasets.labelled_sequences import sequence_problems
 
 
 class SyntheticSequences(Dataset):
@@ -37,13 +38,18 @@ class SyntheticSequences(Dataset):
         workers: int = 0
         """Processes used to render (0: one per core)."""
 
+        def check(self) -> list[ConfigProblem]:
+            """A known kind, positive lengths, frame rate and scales (min <= max), workers >= 0."""
+            return [*super().check(), *sequence_problems(self.kind, self.frames_limit), *found(
+                one_of("sequence", self.sequence, ("all", "", *SEQUENCES)),
+                positive("length_scale", self.length_scale),
+                positive("fps", self.fps),
+                at_least("workers", self.workers, 0, integer=True),
+            ), *positive_range("mm_per_px_min", self.mm_per_px_min, "mm_per_px_max", self.mm_per_px_max)]
+
     def __init__(self, config: "SyntheticSequences.Config") -> None:
         super().__init__(config)
-        check_kind(config.kind, "synthetic_sequences")
         names = list(SEQUENCES) if config.sequence in ("all", "") else [config.sequence]
-        unknown = [n for n in names if n not in SEQUENCES]
-        if unknown:
-            raise ValueError(f"unknown synthetic sequence {unknown[0]!r}; known: all, {', '.join(SEQUENCES)}")
         self.spec = SequencesSpec(
             names=names, length_scale=config.length_scale, frames_limit=config.frames_limit, fps=config.fps,
             seed=config.seed, mm_per_px_min=config.mm_per_px_min, mm_per_px_max=config.mm_per_px_max,

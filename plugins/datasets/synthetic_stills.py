@@ -6,7 +6,8 @@ from dataclasses import dataclass, fields
 from typing import Iterator
 
 from benchbench.core.contracts import Dataset, PluginConfig, Sample
-from benchbench.data.synthetic.stills import StillsSpec, generate_stills
+from benchbench.core.ranges import ConfigProblem, at_least, found, one_of, positive_range
+from benchbench.data.synthetic.stills import SPLITS, StillsSpec, generate_stills
 from benchbench.data.synthetic.swing import generate_swing
 from benchbench_plugins.datasets.labelme import LabelMeStills
 
@@ -35,12 +36,21 @@ class SyntheticStills(Dataset):
         positions evenly over its play, everything else fixed, in one RoI box per scene; the
         images of one scene share meta.group, within which disp_gain is measured."""
 
+        def check(self) -> list[ConfigProblem]:
+            """A known split and kind, scenes to render, a positive scale range, swing sets of >= 2 crops."""
+            swing = self.swing_shifts
+            return [*super().check(), *found(
+                one_of("split", self.split, SPLITS),
+                one_of("kind", self.kind, ("crop", "full")),
+                at_least("n_scenes", self.n_scenes, 1, integer=True),
+                at_least("crops_per_scene", self.crops_per_scene, 1, integer=True),
+                at_least("workers", self.workers, 0, integer=True),
+                None if swing == 0 or swing >= 2 else ConfigProblem("swing_shifts", swing, "0 or an integer >= 2"),
+                ConfigProblem("swing_shifts", swing, "0 with kind=full (swing sets are RoI crops)") if swing and self.kind == "full" else None,
+            ), *positive_range("mm_per_px_min", self.mm_per_px_min, "mm_per_px_max", self.mm_per_px_max)]
+
     def __init__(self, config: "SyntheticStills.Config") -> None:
         super().__init__(config)
-        if config.kind not in ("crop", "full"):
-            raise ValueError(f"synthetic_stills kind must be 'crop' or 'full', got {config.kind!r}")
-        if config.swing_shifts and config.kind != "crop":
-            raise ValueError(f"synthetic_stills swing sets are RoI crops: swing_shifts={config.swing_shifts} needs kind=crop")
         self.spec = StillsSpec(**{f.name: getattr(config, f.name) for f in fields(StillsSpec)})
         cache = config.cache_dir or None
         self.root = (

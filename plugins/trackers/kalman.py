@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from benchbench.core.contracts import Calibration, PluginConfig, Tracker, TrackStep
+from benchbench.core.ranges import ConfigProblem, at_least, found, positive
 from benchbench.core.plausibility import (
     ACCEPTED,
     NONFINITE_CHECK,
@@ -126,10 +127,22 @@ class KalmanTracker(Tracker):
         initial_velocity_sigma_mm_s: float = 100.0
         """Uncertainty of the velocity at a sequence's first frame."""
 
+        def check(self) -> list[ConfigProblem]:
+            """The gates' ranges (PlausibilityConfig) and noises: jitter and velocity positive, accelerations >= 0."""
+            accelerations = ("displacement_accel_sigma_mm_s2", "rail_accel_sigma_mm_s2", "width_accel_sigma_mm_s2",
+                             "y_accel_sigma_mm_s2")
+            return [*super().check(), *found(
+                positive("meas_sigma_mm", self.meas_sigma_mm),
+                *(at_least(key, getattr(self, key), 0) for key in accelerations),
+                at_least("corrected_noise_factor", self.corrected_noise_factor, 1),
+                None if 0 <= self.coast_velocity_keep < 1 else ConfigProblem("coast_velocity_keep", self.coast_velocity_keep, "a number in [0, 1)"),
+                at_least("gate_sigma", self.gate_sigma, 0),
+                at_least("gate_reacquire_frames", self.gate_reacquire_frames, 0, integer=True),
+                positive("initial_velocity_sigma_mm_s", self.initial_velocity_sigma_mm_s),
+            )]
+
     def __init__(self, config: Config) -> None:
         super().__init__(config)
-        if not 0.0 <= config.coast_velocity_keep < 1.0:
-            raise ValueError(f"coast_velocity_keep must be in [0, 1), got {config.coast_velocity_keep}")
         self.rules = Rules(config)
         self.reacquisition = Reacquisition(self.rules)
         self.reset(Calibration(mm_per_px=1.0))

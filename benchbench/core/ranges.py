@@ -1,0 +1,81 @@
+"""Range checks of config values: each problem is one line naming the key, the value and what is expected."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Any, Iterable, Sequence
+
+
+@dataclass(frozen=True)
+class ConfigProblem:
+    """One config value outside what its key accepts."""
+
+    key: str
+    value: Any
+    expected: str
+
+    def __str__(self) -> str:
+        return f"{self.key}={self.value!r}: expected {self.expected}"
+
+    def under(self, prefix: str) -> "ConfigProblem":
+        """The same problem with its key written under `prefix` (corruption.severity for severity)."""
+        return replace(self, key=f"{prefix}.{self.key}")
+
+
+class ConfigError(ValueError):
+    """Config values out of their ranges; the message is one line listing every problem."""
+
+    def __init__(self, problems: Sequence[ConfigProblem]) -> None:
+        self.problems = list(problems)
+        super().__init__("; ".join(map(str, self.problems)))
+
+
+def found(*problems: ConfigProblem | None) -> list[ConfigProblem]:
+    """The problems that were found (the checks below give None for a good value)."""
+    return [p for p in problems if p is not None]
+
+
+def raise_if_any(problems: Iterable[ConfigProblem]) -> None:
+    """Raise one ConfigError naming every problem given, if there are any."""
+    problems = list(problems)
+    if problems:
+        raise ConfigError(problems)
+
+
+def _is_number(value: Any) -> bool:
+    """A real number that is not a boolean (YAML's `true` is no severity)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def between(key: str, value: Any, low: float, high: float, integer: bool = False) -> ConfigProblem | None:
+    """A problem unless low <= value <= high (an integer where `integer`)."""
+    kind = "an integer" if integer else "a number"
+    ok = _is_number(value) and math.isfinite(value) and low <= value <= high and (not integer or value == int(value))
+    return None if ok else ConfigProblem(key, value, f"{kind} in {low}..{high}")
+
+
+def at_least(key: str, value: Any, low: float, integer: bool = False) -> ConfigProblem | None:
+    """A problem unless value >= low and finite (an integer where `integer`)."""
+    kind = "an integer" if integer else "a finite number"
+    ok = _is_number(value) and math.isfinite(value) and value >= low and (not integer or value == int(value))
+    return None if ok else ConfigProblem(key, value, f"{kind} >= {low}")
+
+
+def positive(key: str, value: Any) -> ConfigProblem | None:
+    """A problem unless value is a finite number > 0."""
+    ok = _is_number(value) and math.isfinite(value) and value > 0
+    return None if ok else ConfigProblem(key, value, "a finite number > 0")
+
+
+def one_of(key: str, value: Any, choices: Sequence[Any]) -> ConfigProblem | None:
+    """A problem unless value is one of `choices`."""
+    return None if value in choices else ConfigProblem(key, value, "one of " + ", ".join(map(repr, choices)))
+
+
+def positive_range(low_key: str, low: Any, high_key: str, high: Any) -> list[ConfigProblem]:
+    """Problems unless 0 < low <= high, both finite (a scale range, a pair of thresholds)."""
+    problems = found(positive(low_key, low), positive(high_key, high))
+    if not problems and high < low:
+        problems.append(ConfigProblem(high_key, high, f"a number >= {low_key} ({low})"))
+    return problems
