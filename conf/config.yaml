@@ -16,11 +16,13 @@ defaults:
 seed: 0
 force: false
 
+# Run folders end in the launching process's id (python -m benchbench sets BENCHBENCH_RUN_ID), so two
+# runs or sweeps started in the same second never share a folder; sweep workers inherit the id.
 hydra:
   run:
-    dir: ${output.dir}/runs/${now:%Y-%m-%d_%H-%M-%S}_${detector.name}_${tracker.name}_${corruption.name}
+    dir: ${output.dir}/runs/${now:%Y-%m-%d_%H-%M-%S}_${detector.name}_${tracker.name}_${corruption.name}_p${oc.env:BENCHBENCH_RUN_ID,0}
   sweep:
-    dir: ${output.dir}/runs/${now:%Y-%m-%d_%H-%M-%S}_sweep
+    dir: ${output.dir}/runs/${now:%Y-%m-%d_%H-%M-%S}_sweep_p${oc.env:BENCHBENCH_RUN_ID,0}
     subdir: ${hydra.job.num}_${detector.name}_${tracker.name}_${corruption.name}
   job:
     name: benchbench

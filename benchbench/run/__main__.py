@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -20,7 +21,7 @@ usage: python -m benchbench [AXIS=NAME ...] [KEY=VALUE ...] [-m] [--cfg job] [--
 
 Runs point detection and tracking on a dataset and writes one JSON record per run
 (<output.dir>/records/<key>.json) and a run folder with its per-frame predictions
-(<output.dir>/runs/<time>_<detector>_<tracker>_<corruption>/predictions.csv).
+(<output.dir>/runs/<time>_<detector>_<tracker>_<corruption>_p<pid>/predictions.csv).
 
 Axes (one plugin each; `python -m benchbench.list` shows every installed plugin):
   dataset=NAME      where the images come from        (default: synthetic_stills)
@@ -35,7 +36,8 @@ Run options:
   seed=0            seed of every random choice (corruptions, data)
   limit=N           use the first N samples only
   batch_size=16     images per detector call
-  force=true        rerun even if an ok record with the same key exists (default: skip it)
+  force=true        rerun even if an ok record with the same key exists (default: skip it);
+                    a failed rerun keeps the ok record and is recorded beside it (<key>.failed.json)
   output.dir=DIR    where records and run folders go (default: results)
   output.video=true also write a video of the tracked points (sequences)
   speed.enabled=false  skip the latency / throughput measurement
@@ -109,6 +111,8 @@ def main() -> int:
     # Hydra's parser only takes -m before the overrides; users write it anywhere.
     multirun = [a for a in argv if a in ("-m", "--multirun")]
     sys.argv = [sys.argv[0], *multirun[:1], *(a for a in argv if a not in ("-m", "--multirun"))]
+    # the run folders' unique part (conf/config.yaml), set here so that the launcher's workers inherit it
+    os.environ["BENCHBENCH_RUN_ID"] = str(os.getpid())
     statuses: list[str] = []
 
     import hydra

@@ -36,6 +36,24 @@ def record_path(output_dir: str | Path, key: str) -> Path:
     return records_dir(output_dir) / f"{key}.json"
 
 
+FAILED_BESIDE = ".failed.json"
+"""Suffix of a failed rerun's record kept beside the ok record of its key, which it does not replace."""
+
+
+def failed_beside_path(output_dir: str | Path, key: str) -> Path:
+    """Where a failed rerun of a key with an ok record is recorded."""
+    return records_dir(output_dir) / f"{key}{FAILED_BESIDE}"
+
+
+def store_record(output_dir: str | Path, record: dict[str, Any]) -> Path:
+    """Write a run's record at its key, except that a run not ok never replaces an ok record: it goes beside it."""
+    path = record_path(output_dir, record["key"])
+    if record.get("status") != "ok" and find_ok_record(output_dir, record["key"]) is not None:
+        record["kept_ok_record"] = str(path)
+        path = failed_beside_path(output_dir, record["key"])
+    return write_record(path, record)
+
+
 def write_record(path: Path, record: dict[str, Any]) -> Path:
     """Write a record as JSON through a temp file in the same folder and an atomic rename."""
     if record.get("status") not in STATUSES:
@@ -78,11 +96,14 @@ def find_ok_record(output_dir: str | Path, key: str) -> dict[str, Any] | None:
 
 
 def iter_record_files(paths: Iterable[str | Path]) -> list[Path]:
-    """Every *.json record under the given files or folders (recursively), sorted."""
+    """Every *.json record under the given files or folders (recursively), sorted.
+
+    In folders, failed reruns kept beside an ok record (*.failed.json) are left out: the ok record stands.
+    """
     found: list[Path] = []
     for entry in map(Path, paths):
         if entry.is_dir():
-            found.extend(p for p in entry.rglob("*.json") if not p.name.startswith("."))
+            found.extend(p for p in entry.rglob("*.json") if not p.name.startswith(".") and not p.name.endswith(FAILED_BESIDE))
         elif entry.is_file():
             found.append(entry)
         else:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import itertools
 import time
 import traceback
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
 from functools import cached_property
 from datetime import datetime, timezone
@@ -43,7 +43,8 @@ from benchbench.metrics.stills import stills_metrics
 from benchbench.nn.complexity import detector_complexity
 from benchbench.plots.video import write_tracked_video
 from benchbench.run.contracts_check import check_corrupted, check_step, checked_points
-from benchbench.run.records import environment, find_ok_record, record_path, run_key, write_record
+from benchbench.run.locks import KeyBusy, key_lock
+from benchbench.run.records import environment, find_ok_record, run_key, store_record
 from benchbench.run.speed import measure_speed
 
 PIPELINE_AXES: tuple[str, ...] = ("dataset", "corruption", "roi", "detector", "backend", "tracker")
@@ -103,32 +104,37 @@ def run(cfg: DictConfig, run_dir: Path) -> dict[str, Any]:
         "metrics": {},
     }
     fingerprints: dict[str, str] = {}
-    try:
-        check_run_config(cfg, PIPELINE_AXES)
-        stages = build_stages(cfg)
-        fingerprints = stages.fingerprints()
-        record["key"] = run_key(config, fingerprints)
-        existing = None if cfg.force else find_ok_record(cfg.output.dir, record["key"])
-        if existing is not None:
-            existing["skipped"] = True
-            return existing
-        record["metrics"], record["timings"], frames = evaluate(stages, cfg, run_dir)
-        predictions = run_dir / "predictions.csv"
-        frames.to_csv(predictions, index=False)
-        record["artifacts"]["predictions"] = str(predictions)
-        record["status"] = "ok"
-    except BackendUnavailable as exc:
-        record.update(status="unavailable", error=str(exc))
-    except Exception as exc:  # a failing run is recorded, so that a sweep goes on
-        record.update(status="failed", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
-    record.setdefault("key", run_key(config, fingerprints))
-    # Collected once, here, for runs that ran or failed: a skipped one returned above without paying
-    # for the `git` subprocess.
-    record["environment"] = environment()
-    record["fingerprints"] = fingerprints
-    record["finished"] = datetime.now(timezone.utc).isoformat()
-    path = write_record(record_path(cfg.output.dir, record["key"]), record)
-    record["artifacts"]["record"] = str(path)
+    # the key's lock is held from the check for an ok record to the write of this run's record, so
+    # that two processes never both run one key
+    with ExitStack() as held:
+        try:
+            check_run_config(cfg, PIPELINE_AXES)
+            stages = build_stages(cfg)
+            fingerprints = stages.fingerprints()
+            record["key"] = run_key(config, fingerprints)
+            held.enter_context(key_lock(cfg.output.dir, record["key"]))
+            existing = None if cfg.force else find_ok_record(cfg.output.dir, record["key"])
+            if existing is not None:
+                existing["skipped"] = True
+                return existing
+            record["metrics"], record["timings"], frames = evaluate(stages, cfg, run_dir)
+            predictions = run_dir / "predictions.csv"
+            frames.to_csv(predictions, index=False)
+            record["artifacts"]["predictions"] = str(predictions)
+            record["status"] = "ok"
+        except KeyBusy as exc:
+            return {**record, "status": "skipped", "skipped": True, "skip_reason": str(exc)}
+        except BackendUnavailable as exc:
+            record.update(status="unavailable", error=str(exc))
+        except Exception as exc:  # a failing run is recorded, so that a sweep goes on
+            record.update(status="failed", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
+        record.setdefault("key", run_key(config, fingerprints))
+        # Collected once, here, for runs that ran or failed: a skipped one returned above without paying
+        # for the `git` subprocess.
+        record["environment"] = environment()
+        record["fingerprints"] = fingerprints
+        record["finished"] = datetime.now(timezone.utc).isoformat()
+        record["artifacts"]["record"] = str(store_record(cfg.output.dir, record))
     return record
 
 

@@ -28,7 +28,8 @@ HEADLINE_METRICS: tuple[str, ...] = (
 def format_summary(record: dict[str, Any]) -> str:
     """A few lines: the run's axes, status, and its main metrics where present."""
     axes = " ".join(f"{k}={v}" for k, v in record.get("axes", {}).items())
-    status = "skipped (ok record exists; force=true reruns)" if record.get("skipped") else record.get("status", "?")
+    reason = record.get("skip_reason", "ok record exists; force=true reruns")
+    status = f"skipped ({reason})" if record.get("skipped") else record.get("status", "?")
     lines = [f"run {record.get('key', '?')}: {axes}", f"  status: {status}"]
     if record.get("error"):
         lines.append(f"  error: {record['error']}")
@@ -38,6 +39,8 @@ def format_summary(record: dict[str, Any]) -> str:
     lines.extend(f"  {name:<{width}}  {_fmt(value)}" for name, value in shown)
     if record.get("artifacts", {}).get("record"):
         lines.append(f"  record: {record['artifacts']['record']}")
+    if record.get("kept_ok_record"):
+        lines.append(f"  kept the ok record of this key: {record['kept_ok_record']}")
     return "\n".join(lines)
 
 
