@@ -57,12 +57,23 @@ def build_parser() -> argparse.ArgumentParser:
     trajectory.add_argument("--sequence", action="append", help="only this sequence (repeatable; default: all)")
     trajectory.add_argument("--frames", type=frame_range, help="frame range A:B (inclusive), e.g. 2700:3000")
     trajectory.add_argument("--label", action="append", help="legend name of each run in order (default: its tracker)")
+    curve = commands.add_parser(
+        "training", help="validation error per epoch of training runs (their last.pt), one after another",
+        description="Draw the validation mean x-error and the 0-1 px share per epoch of one or more "
+        "training runs, each given by its last.pt; several runs are drawn one after another, as "
+        "successive phases of one training.",
+    )
+    curve.add_argument("checkpoints", nargs="+", type=Path, help="last.pt of each run, in order")
+    curve.add_argument("--out", type=Path, required=True, help="figure to write as .pdf, .svg and .png")
+    curve.add_argument("--label", action="append", help="legend name of each run in order (default: its folder)")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run one plots command; returns the exit status."""
     args = build_parser().parse_args(argv)
+    if args.command == "training":
+        return training(args)
     from benchbench.plots.trajectory import TrackedRun, plot_trajectory
 
     try:
@@ -77,6 +88,21 @@ def main(argv: list[str] | None = None) -> int:
     except (FileNotFoundError, ValueError) as exc:
         print(f"benchbench.plots: {exc}", file=sys.stderr)
         return 2
+    return 0
+
+
+def training(args: argparse.Namespace) -> int:
+    """The training command: curves of the given runs."""
+    from benchbench.nn.safe_load import CheckpointRefused
+    from benchbench.plots.training import plot_training, training_history
+
+    labels = (args.label or []) + [path.parent.name for path in args.checkpoints[len(args.label or []):]]
+    try:
+        runs = [(label, training_history(path)) for label, path in zip(labels, args.checkpoints)]
+    except (CheckpointRefused, ValueError) as exc:
+        print(f"benchbench.plots: {exc}", file=sys.stderr)
+        return 2
+    print("\n".join(map(str, plot_training(runs, args.out))))
     return 0
 
 
