@@ -5,7 +5,7 @@ default suite; runs, sweeps and training are marked slow. A `pip install` of a f
 into a fresh venv, and the commands after it in the same document run in that venv, so nothing is
 installed into the environment under test; `python -m pytest` is this suite, and is skipped.
 They run in a scratch folder holding links to the project's folders and a copy of the reference
-records, so that nothing they write lands in the project.
+records (every results/**/records), so that nothing they write lands in the project.
 """
 
 from __future__ import annotations
@@ -60,7 +60,8 @@ def documented() -> list:
 def scratch(tmp_path: Path) -> Path:
     for name in LINKED:
         (tmp_path / name).symlink_to(REPO / name)
-    shutil.copytree(REPO / "results" / "records", tmp_path / "results" / "records")
+    for records in (REPO / "results").glob("**/records"):
+        shutil.copytree(records, tmp_path / records.relative_to(REPO))
     return tmp_path
 
 
