@@ -21,7 +21,7 @@ import numpy as np
 
 from benchbench.core.problems import Problem, raise_if_any
 from benchbench.core.keypoints import POINT_NAMES
-from benchbench.data.values import box_problem, is_number, outside_problem, positive_problem
+from benchbench.data.values import box_problem, is_finite_number, is_number, outside_problem, positive_problem
 
 IMAGE_SUFFIXES: tuple[str, ...] = (".png", ".jpg", ".jpeg", ".bmp")
 EXTRA_KEY = "benchbench"
@@ -83,9 +83,9 @@ def parse_label(data: dict[str, Any]) -> np.ndarray:
         pair = pts[0]
         if not (isinstance(pair, list) and len(pair) == 2 and all(is_number(v) for v in pair)):
             raise LabelError(f"shape {k} point must be a pair of numbers [x, y], got {pair!r}")
-        x, y = (float(v) for v in pair)
-        if not (np.isfinite(x) and np.isfinite(y)):
+        if not all(is_finite_number(v) for v in pair):
             raise LabelError(f"shape {k} point is not finite: {pair!r}")
+        x, y = (float(v) for v in pair)
         points.append((x, y))
     if len(points) != 3:
         raise LabelError(f"expected 3 point shapes (P_w, P_r1, P_r2), found {len(points)}")
@@ -223,7 +223,7 @@ def scan_split(root: str | Path, split: str, suffix: str = "256", check_images: 
         try:
             data = json.loads(label_path.read_text(encoding="utf-8"))
             parsed[stem] = (parse_label(data), parse_extra(data))
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:  # RecursionError: nested too deep
             problems.append(Problem(label_path, f"not readable UTF-8 JSON ({exc})"))
         except LabelError as exc:
             problems.append(Problem(label_path, str(exc)))

@@ -117,7 +117,7 @@ def _read_meta(folder: Path, problems: list[Problem]) -> dict[str, Any] | None:
     except FileNotFoundError:
         problems.append(Problem(path, "missing (needs fps and mm_per_px)"))
         return None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:  # RecursionError: nested too deep
         problems.append(Problem(path, f"not readable UTF-8 JSON ({exc})"))
         return None
     if not isinstance(meta, dict):

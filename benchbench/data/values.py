@@ -22,16 +22,26 @@ def is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
+def is_finite_number(value: Any) -> bool:
+    """Whether a parsed JSON value is a finite number; an integer too large for a float (1e400 written out) is not."""
+    if not is_number(value):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
 def positive_problem(value: Any, key: str) -> str | None:
     """None for a finite number > 0, else what `key` must be."""
-    if is_number(value) and math.isfinite(value) and value > 0:
+    if is_finite_number(value) and value > 0:
         return None
     return f"{key} must be a finite number > 0, got {value!r}"
 
 
 def box_problem(value: Any, key: str = "roi_box") -> str | None:
     """None for [x, y, w, h] of finite numbers with w, h > 0, else what `key` must be."""
-    if (isinstance(value, (list, tuple)) and len(value) == 4 and all(is_number(v) and math.isfinite(v) for v in value)
+    if (isinstance(value, (list, tuple)) and len(value) == 4 and all(is_finite_number(v) for v in value)
             and value[2] > 0 and value[3] > 0):
         return None
     return f"{key} must be [x, y, w, h] of finite numbers with w, h > 0, got {value!r}"
