@@ -191,7 +191,23 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--fps", choices=("throughput", "latency", "pipeline"), default="throughput",
                         help="what Tab. 5's FPS shows: batch-16 throughput (the paper's batch), 1000 / batch-1 "
                         "median latency, or the end-to-end pipeline rate (default: %(default)s)")
+    parser.add_argument("--paper", action="store_true", help="write every table and figure of the paper "
+                        "(Fig. 9 and 13 bins, Tab. 4, Tab. 5, precision) from every records folder under the "
+                        "paths into --out (default: <first path>/paper), with paper.md setting each headline "
+                        "number beside the paper's published value; --table, --by and --metrics are not used")
     args = parser.parse_args(argv)
+    if args.paper:
+        from benchbench.report.paper import write_paper
+
+        try:
+            summary = write_paper([Path(p) for p in args.paths], args.out or Path(args.paths[0]) / "paper",
+                                  figures=not args.no_figures)
+        except FileNotFoundError as exc:
+            print(f"benchbench.report: {exc}", file=sys.stderr)
+            return 2
+        print(summary.read_text())
+        print(f"wrote {summary.parent}")
+        return 0
     try:
         frame = load_records(args.paths)
         by = _split(args.by) if args.by else None

@@ -1,0 +1,217 @@
+"""python -m benchbench.report --paper RESULTS_DIR: every table and figure of the paper from existing records.
+
+Reads every `records` folder under the given folders and writes into one folder the Fig. 9 and
+Fig. 13 error bins (clean and corruption=mixed test stills, tables and figures), Tab. 4, Tab. 5 and
+the precision table, plus `paper.md`: each headline number beside the paper's published value.
+Nothing is run; a table without records is named in paper.md instead.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Callable
+
+import pandas as pd
+
+from benchbench.metrics.bins import BIN_NAMES
+from benchbench.report.cells import MISSING, key_text
+from benchbench.report.tab5 import FPS_METRICS, precision_changes, tab5
+from benchbench.report.tables import bins_figure, load_records, make_table, tab4, write_tables
+
+PAPER_VALUES: dict[str, dict[str, Any]] = {
+    "fig9.lightpointnet.bin_0_1.P_w": {"value": "≈ 70%", "where": "Fig. 9"},
+    "fig13.lightpointnet.bin_0_1.P_w": {"value": "≈ 23–30%", "where": "Fig. 13"},
+    "tab5.lightpointnet.params": {"value": "2.88 M", "where": "Tab. 5"},
+    "tab5.lightpointnet.macs.paper_counter": {"value": "5.51 G", "where": "Tab. 5 (FLOPs)"},
+    "tab5.poseresnet.macs.paper_counter": {"value": "12.90 G", "where": "Tab. 5 (FLOPs)"},
+    "tab5.lightpointnet.pytorch.pipeline_fps": {"value": "20 FPS", "where": "Tab. 5 (PyTorch)"},
+    "tab5.lightpointnet.tensorrt int8.pipeline_fps": {"value": "39 FPS", "where": "Tab. 5 (TensorRT int8, embedded GPU)"},
+}
+"""Published values of Shi et al. that the measured headline numbers are set beside in paper.md.
+
+Fig. 9: about 70% of LightPointNet's P_w x-errors lie in 0–1 px on the clean test set; Fig. 13:
+about 23–30% under the corrupted set; Tab. 5: LightPointNet has 2.88 M parameters, the FLOPs
+column prints 5.51 G (LightPointNet) and 12.90 G (PoseResNet), and the pipeline runs at 39 FPS
+with TensorRT int8 on an embedded GPU (20 FPS in PyTorch). Tab. 4 and the precision table have
+no value here: paper.md shows '–' for them.
+"""
+
+BIN_POINTS: tuple[str, ...] = ("P_w", "mean3")
+"""The points whose x-error bins the Fig. 9 / 13 tables show (the figures add P_r1)."""
+
+
+def records_folders(roots: list[Path]) -> list[Path]:
+    """Every folder named `records` under the roots (a root that is one counts); sorted."""
+    found: set[Path] = set()
+    for root in roots:
+        if not root.is_dir():
+            raise FileNotFoundError(f"{root}: no such folder of results")
+        if root.name == "records":
+            found.add(root)
+        found.update(p for p in root.rglob("records") if p.is_dir())
+    return sorted(found)
+
+
+def stills(frame: pd.DataFrame, corruption: str) -> pd.DataFrame:
+    """The records of test stills under one corruption (none: Fig. 9, mixed: Fig. 13)."""
+    if frame.empty or "dataset" not in frame.columns:
+        return frame.iloc[0:0]
+    return frame[(frame["dataset"] == "synthetic_stills") & (frame["corruption"] == corruption)]
+
+
+def speed_runs(frame: pd.DataFrame) -> pd.DataFrame:
+    """The records of speed runs (batch throughput or latency measured): those behind Tab. 5."""
+    columns = [c for c in (FPS_METRICS["throughput"], FPS_METRICS["latency"]) if c in frame.columns]
+    if not columns:
+        return frame.iloc[0:0]
+    return frame[frame[columns].notna().any(axis=1)]
+
+
+def _row_label(index: Any, names: list[str]) -> str:
+    """A table row's keys as 'name=value, ...', leaving out empty and missing values."""
+    values = index if isinstance(index, tuple) else (index,)
+    return ", ".join(f"{n}={key_text(v)}" for n, v in zip(names, values) if key_text(v) not in ("", MISSING))
+
+
+def _percent(value: Any) -> str:
+    return MISSING if pd.isna(value) else f"{100 * float(value):.1f}%"
+
+
+def _scaled(unit: str, scale: float, decimals: int = 2) -> Callable[[Any], str]:
+    return lambda v: MISSING if pd.isna(v) else f"{float(v) / scale:.{decimals}f} {unit}"
+
+
+def _paper(key: str) -> tuple[str, str]:
+    """The paper's value and where it is printed, or '–' twice."""
+    entry = PAPER_VALUES.get(key)
+    return (f"{entry['value']} (paper)", entry["where"]) if entry else (MISSING, MISSING)
+
+
+class Summary:
+    """paper.md as it is built: one section per table, a headline table of measured beside paper values."""
+
+    def __init__(self, folders: list[Path]) -> None:
+        self.lines = ["# The paper's tables and figures from benchbench records", "",
+                      "Records read from: " + (", ".join(f"`{f}`" for f in folders) or "none"), "",
+                      "Values marked (paper) are those Shi et al. publish; '–' where the paper gives none.", ""]
+
+    def section(self, title: str, written: list[Path], note: str | None = None) -> None:
+        self.lines += [f"## {title}", ""]
+        if note:
+            self.lines += [note, ""]
+        if written:
+            self.lines += ["Files: " + ", ".join(f"`{p.name}`" for p in written), ""]
+
+    def headlines(self, rows: list[tuple[str, str, str, str]]) -> None:
+        """Rows of (quantity, row, measured, paper key)."""
+        if not rows:
+            return
+        self.lines += ["| quantity | row | measured | paper | where in the paper |", "|:--|:--|--:|--:|:--|"]
+        for quantity, row, measured, key in rows:
+            paper, where = _paper(key)
+            self.lines.append(f"| {quantity} | {row} | {measured} | {paper} | {where} |")
+        self.lines.append("")
+
+    def text(self) -> str:
+        return "\n".join(self.lines).rstrip() + "\n"
+
+
+def _bins(summary: Summary, frame: pd.DataFrame, figure: str, corruption: str, out: Path, figures: bool) -> None:
+    title = f"{figure}: x-error bins on test stills, corruption={corruption}"
+    data = stills(frame, corruption)
+    stem = figure.lower().replace(". ", "")
+    metrics = [f"{b}.{p}" for p in BIN_POINTS for b in BIN_NAMES]
+    try:
+        table = make_table(data, None, metrics)
+    except (ValueError, KeyError) as exc:
+        summary.section(title, [], f"no records for {figure} ({exc})")
+        return
+    written = write_tables(table, out, f"{stem}_bins")
+    if figures:
+        for point in ("mean3", "P_w", "P_r1"):
+            written += bins_figure(data, None, point, out / f"{stem}_bins_{point}")
+    summary.section(title, written)
+    names = list(table.index.names)
+    detector = names.index("detector")
+    rows = []
+    for index, values in table.iterrows():
+        keys = index if isinstance(index, tuple) else (index,)
+        rows.append(("P_w in 0–1 px", _row_label(index, names), _percent(values["bin_0_1.P_w"]),
+                     f"{stem}.{keys[detector]}.bin_0_1.P_w"))
+    summary.headlines(rows)
+
+
+def _tab4(summary: Summary, frame: pd.DataFrame, out: Path) -> None:
+    title = "Tab. 4: implausible detections per sequence, detector and tracker"
+    try:
+        table = tab4(frame)
+    except (ValueError, KeyError) as exc:
+        summary.section(title, [], f"no records for Tab. 4 ({exc})")
+        return
+    summary.section(title, write_tables(table, out, "tab4", best_within="sequence"),
+                    f"{len(table)} rows; the paper's Tab. 4 counts come from its own video: paper value –.")
+
+
+def _tab5(summary: Summary, frame: pd.DataFrame, out: Path) -> None:
+    title = "Tab. 5: size and speed per detector, backend and precision"
+    speed = speed_runs(frame)
+    try:
+        table = tab5(speed)
+        pipeline = tab5(speed, "pipeline")
+    except (ValueError, KeyError) as exc:
+        summary.section(title, [], f"no records for Tab. 5 ({exc})")
+        return
+    summary.section(title, write_tables(table, out, "tab5"))
+    ok = frame[frame["status"] == "ok"]
+    rows = []
+    # sizes do not depend on the run: any ok record of the detector counts (PoseResNet has no speed run)
+    for detector in ("lightpointnet", "poseresnet"):
+        mine = ok[ok["detector"] == detector]
+        for metric, quantity, unit, scale in (("params", "parameters", "M", 1e6),
+                                              ("macs.paper_counter", "FLOPs (paper's counter)", "G", 1e9)):
+            key = f"tab5.{detector}.{metric}"
+            if detector == "poseresnet" and key not in PAPER_VALUES:
+                continue
+            value = pd.to_numeric(mine[metric], errors="coerce").dropna() if metric in mine.columns else pd.Series()
+            rows.append((quantity, f"detector={detector}", _scaled(unit, scale)(value.iloc[0]) if len(value) else MISSING, key))
+    names = list(pipeline.index.names)
+    column = "fps.pipeline"
+    for index, values in pipeline.iterrows():
+        keys = dict(zip(names, index if isinstance(index, tuple) else (index,)))
+        if keys.get("detector") != "lightpointnet":
+            continue
+        variant = keys.get("backend", "") if keys.get("backend") == "pytorch" else f"{keys.get('backend')} {keys.get('precision')}"
+        rows.append(("pipeline FPS", _row_label(index, names), _scaled("FPS", 1, 1)(values[column]),
+                     f"tab5.lightpointnet.{variant}.pipeline_fps"))
+    if not any(k.get("backend") == "tensorrt" for k in
+               (dict(zip(names, i if isinstance(i, tuple) else (i,))) for i in pipeline.index)):
+        rows.append(("pipeline FPS", "detector=lightpointnet, backend=tensorrt, precision=int8",
+                     "– (no ok record)", "tab5.lightpointnet.tensorrt int8.pipeline_fps"))
+    summary.headlines(rows)
+
+
+def _precision(summary: Summary, frame: pd.DataFrame, out: Path) -> None:
+    title = "Precision: accuracy of each backend and precision, and its change against pytorch fp32"
+    try:
+        table = precision_changes(speed_runs(frame))
+    except (ValueError, KeyError) as exc:
+        summary.section(title, [], f"no records for the precision table ({exc})")
+        return
+    summary.section(title, write_tables(table, out, "precision"),
+                    f"{len(table)} rows; the paper publishes no accuracy per precision: paper value –.")
+
+
+def write_paper(roots: list[Path], out: Path, figures: bool = True) -> Path:
+    """Every table and figure of the paper from the records under `roots` into `out`; returns paper.md's path."""
+    folders = records_folders(roots)
+    frame = load_records(folders) if folders else pd.DataFrame()
+    out.mkdir(parents=True, exist_ok=True)
+    summary = Summary(folders)
+    _bins(summary, frame, "Fig. 9", "none", out, figures)
+    _bins(summary, frame, "Fig. 13", "mixed", out, figures)
+    _tab4(summary, frame, out)
+    _tab5(summary, frame, out)
+    _precision(summary, frame, out)
+    path = out / "paper.md"
+    path.write_text(summary.text())
+    return path

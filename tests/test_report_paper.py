@@ -1,0 +1,35 @@
+"""--paper: every table and figure of the paper from the committed records, with paper values beside measured ones."""
+
+from pathlib import Path
+
+from benchbench.report.paper import PAPER_VALUES, write_paper
+from benchbench.report.tables import main
+
+RESULTS = Path(__file__).resolve().parents[1] / "results"
+
+
+def test_paper_writes_every_table_and_sets_paper_values_beside_measured_ones(tmp_path):
+    assert main([str(RESULTS), "--paper", "--out", str(tmp_path)]) == 0
+    summary = (tmp_path / "paper.md").read_text()
+    for title in ("## Fig. 9", "## Fig. 13", "## Tab. 4", "## Tab. 5", "## Precision"):
+        assert title in summary
+    assert "no records for" not in summary
+    # a measured value and the paper's in one row
+    assert "| parameters | detector=lightpointnet | 2.86 M | 2.88 M (paper) | Tab. 5 |" in summary
+    assert any("lightpointnet" in line and "%" in line.split("|")[3] and "≈ 70% (paper)" in line
+               for line in summary.splitlines())
+    assert "| – | – |" in summary  # rows the paper gives no value for
+    for stem in ("fig9_bins", "fig13_bins", "tab4", "tab5", "precision"):
+        for suffix in (".md", ".tex", ".csv"):
+            assert (tmp_path / f"{stem}{suffix}").stat().st_size > 0
+    for figure in ("fig9_bins_P_w", "fig13_bins_mean3"):
+        for suffix in (".pdf", ".svg", ".png"):
+            assert (tmp_path / f"{figure}{suffix}").stat().st_size > 0
+    assert set(PAPER_VALUES) and all(v["value"] in summary for v in PAPER_VALUES.values())
+
+
+def test_missing_records_are_named_not_a_crash(tmp_path):
+    (tmp_path / "results" / "records").mkdir(parents=True)
+    summary = write_paper([tmp_path / "results"], tmp_path / "out").read_text()
+    for table in ("Fig. 9", "Fig. 13", "Tab. 4", "Tab. 5", "the precision table"):
+        assert f"no records for {table}" in summary
