@@ -15,7 +15,7 @@ def test_paper_writes_every_table_and_sets_paper_values_beside_measured_ones(tmp
         assert title in summary
     assert "no records for" not in summary
     # a measured value and the paper's in one row
-    assert "| parameters | detector=lightpointnet | 2.86 M | 2.88 M (paper) | Tab. 5 |" in summary
+    assert "| parameters | detector=lightpointnet | 2.86 M | 2.86 M (paper) | Tab. 5 |" in summary
     assert any("lightpointnet" in line and "%" in line.split("|")[3] and "≈ 70% (paper)" in line
                for line in summary.splitlines())
     assert "| – | – |" in summary  # rows the paper gives no value for

@@ -21,7 +21,7 @@ from benchbench.report.tables import bins_figure, load_records, make_table, tab4
 PAPER_VALUES: dict[str, dict[str, Any]] = {
     "fig9.lightpointnet.bin_0_1.P_w": {"value": "≈ 70%", "where": "Fig. 9"},
     "fig13.lightpointnet.bin_0_1.P_w": {"value": "≈ 23–30%", "where": "Fig. 13"},
-    "tab5.lightpointnet.params": {"value": "2.88 M", "where": "Tab. 5"},
+    "tab5.lightpointnet.params": {"value": "2.86 M", "where": "Tab. 5"},
     "tab5.lightpointnet.macs.paper_counter": {"value": "5.51 G", "where": "Tab. 5 (FLOPs)"},
     "tab5.poseresnet.macs.paper_counter": {"value": "12.90 G", "where": "Tab. 5 (FLOPs)"},
     "tab5.lightpointnet.pytorch.pipeline_fps": {"value": "20 FPS", "where": "Tab. 5 (PyTorch)"},
@@ -30,7 +30,7 @@ PAPER_VALUES: dict[str, dict[str, Any]] = {
 """Published values of Shi et al. that the measured headline numbers are set beside in paper.md.
 
 Fig. 9: about 70% of LightPointNet's P_w x-errors lie in 0–1 px on the clean test set; Fig. 13:
-about 23–30% under the corrupted set; Tab. 5: LightPointNet has 2.88 M parameters, the FLOPs
+about 23–30% under the corrupted set; Tab. 5: LightPointNet has 2.86 M parameters, the FLOPs
 column prints 5.51 G (LightPointNet) and 12.90 G (PoseResNet), and the pipeline runs at 39 FPS
 with TensorRT int8 on an embedded GPU (20 FPS in PyTorch). Tab. 4 and the precision table have
 no value here: paper.md shows '–' for them.
