@@ -117,3 +117,10 @@ def test_a_third_party_config_declares_its_own_ranges(third_party: None, labelme
                    "tracker.gain=-1.0: expected a finite number > 0")
     with pytest.raises(ConfigError, match=r"^tracker\.gain=0\.0: expected a finite number > 0$"):
         build_plugin("tracker", {"name": "gain", "gain": 0.0})
+
+
+def test_an_integer_too_large_for_a_float_is_out_of_range() -> None:
+    from benchbench.core.ranges import between, positive
+
+    assert "expected a finite number > 0" in str(positive("mm_per_px", 10**400))
+    assert "expected an integer in 1..5" in str(between("corruption.severity", 10**400, 1, 5, integer=True))

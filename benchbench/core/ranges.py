@@ -43,28 +43,38 @@ def raise_if_any(problems: Iterable[ConfigProblem]) -> None:
         raise ConfigError(problems)
 
 
-def _is_number(value: Any) -> bool:
-    """A real number that is not a boolean (YAML's `true` is no severity)."""
+def is_number(value: Any) -> bool:
+    """Whether a parsed value is an int or float, not a boolean (YAML's and JSON's `true` is no number)."""
     return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def is_finite_number(value: Any) -> bool:
+    """Whether a parsed value is a finite number; an integer too large for a float (1e400 written out) is not."""
+    if not is_number(value):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
 
 
 def between(key: str, value: Any, low: float, high: float, integer: bool = False) -> ConfigProblem | None:
     """A problem unless low <= value <= high (an integer where `integer`)."""
     kind = "an integer" if integer else "a number"
-    ok = _is_number(value) and math.isfinite(value) and low <= value <= high and (not integer or value == int(value))
+    ok = is_finite_number(value) and low <= value <= high and (not integer or value == int(value))
     return None if ok else ConfigProblem(key, value, f"{kind} in {low}..{high}")
 
 
 def at_least(key: str, value: Any, low: float, integer: bool = False) -> ConfigProblem | None:
     """A problem unless value >= low and finite (an integer where `integer`)."""
     kind = "an integer" if integer else "a finite number"
-    ok = _is_number(value) and math.isfinite(value) and value >= low and (not integer or value == int(value))
+    ok = is_finite_number(value) and value >= low and (not integer or value == int(value))
     return None if ok else ConfigProblem(key, value, f"{kind} >= {low}")
 
 
 def positive(key: str, value: Any) -> ConfigProblem | None:
     """A problem unless value is a finite number > 0."""
-    ok = _is_number(value) and math.isfinite(value) and value > 0
+    ok = is_finite_number(value) and value > 0
     return None if ok else ConfigProblem(key, value, "a finite number > 0")
 
 

@@ -7,29 +7,15 @@ a JSON file is a string: neither counts as a number here.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 
+from benchbench.core.ranges import is_finite_number, is_number
+
 COORDINATE_MARGIN_PX = 0.5
 """How far beyond the outermost pixel centres (0 and W-1) a point may lie: to the image's own
 edge, as pixel centres sit at integer coordinates and the image covers [-0.5, W-0.5]."""
-
-
-def is_number(value: Any) -> bool:
-    """Whether a parsed JSON value is an int or float (not a bool, not a string)."""
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
-
-
-def is_finite_number(value: Any) -> bool:
-    """Whether a parsed JSON value is a finite number; an integer too large for a float (1e400 written out) is not."""
-    if not is_number(value):
-        return False
-    try:
-        return math.isfinite(value)
-    except OverflowError:
-        return False
 
 
 def positive_problem(value: Any, key: str) -> str | None:
