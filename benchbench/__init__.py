@@ -21,9 +21,6 @@ from typing import TYPE_CHECKING, Any, Iterable
 
 __version__ = "0.1.0"
 
-AXES: tuple[str, ...] = ("dataset", "corruption", "roi", "detector", "backend", "tracker")
-"""The plugin axes, in pipeline order."""
-
 _METRICS: dict[str, str] = {
     "point_metrics": "benchbench.metrics.bins",
     "x_errors": "benchbench.metrics.bins",
@@ -38,6 +35,7 @@ if TYPE_CHECKING:
     import pandas as pd
 
     from benchbench.core.contracts import Plugin
+    from benchbench.core.registry import PIPELINE_AXES as AXES
     from benchbench.metrics.bins import bin_shares, point_metrics, x_errors
     from benchbench.metrics.roi import roi_hit_rate
     from benchbench.metrics.sequence import sequence_metrics
@@ -67,13 +65,17 @@ def load_records(folders: str | Path | Iterable[str | Path] = "results") -> "pd.
 
 def _axis(axis: str) -> str:
     """The axis name, or a ValueError naming the axes that exist."""
-    if axis not in AXES:
-        raise ValueError(f"unknown axis {axis!r}; axes: {', '.join(AXES)}")
+    from benchbench.core.registry import PIPELINE_AXES
+
+    if axis not in PIPELINE_AXES:
+        raise ValueError(f"unknown axis {axis!r}; axes: {', '.join(PIPELINE_AXES)}")
     return axis
 
 
 def __getattr__(name: str) -> Any:
-    """The metric functions, imported when first used."""
+    """AXES (the plugin axes in pipeline order) and the metric functions, imported when first used."""
+    if name == "AXES":
+        return import_module("benchbench.core.registry").PIPELINE_AXES
     if name in _METRICS:
         return getattr(import_module(_METRICS[name]), name)
     raise AttributeError(f"module 'benchbench' has no attribute {name!r}")

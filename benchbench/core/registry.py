@@ -30,6 +30,8 @@ AXES: dict[str, tuple[str, type[Plugin]]] = {
     "backend": ("benchbench.backends", Backend),
 }
 """Config group name -> (entry-point group, base class its plugins derive from)."""
+PIPELINE_AXES: tuple[str, ...] = ("dataset", "corruption", "roi", "detector", "backend", "tracker")
+"""The axes in the order data flows through them."""
 
 
 class PluginError(Exception):

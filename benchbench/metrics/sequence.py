@@ -137,11 +137,15 @@ def error_stats(errors: np.ndarray, suffix: str) -> dict[str, float]:
     }
 
 
+def error_bias(errors: np.ndarray, suffix: str) -> dict[str, float]:
+    """disp_bias_mm with a suffix: the mean of the finite errors; empty if there are none."""
+    errors = errors[np.isfinite(errors)]
+    return {f"disp_bias_mm{suffix}": float(np.mean(errors))} if errors.size else {}
+
+
 def error_dynamics(evaluation: pd.DataFrame, column: str, suffix: str) -> dict[str, float]:
     """disp_bias_mm / disp_jitter_mm with a suffix: mean error, and RMS frame-to-frame change / √2 in sequences."""
-    errors = evaluation[column].to_numpy()
-    errors = errors[np.isfinite(errors)]
-    metrics = {f"disp_bias_mm{suffix}": float(np.mean(errors))} if errors.size else {}
+    metrics = error_bias(evaluation[column].to_numpy(), suffix)
     steps = [
         np.diff(group.sort_values("frame", kind="stable")[column].to_numpy())
         for name, group in evaluation.groupby("sequence", sort=False) if name

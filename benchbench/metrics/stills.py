@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from benchbench.metrics.sequence import displacement_gain, displacements, error_stats, text_column
+from benchbench.metrics.sequence import displacement_gain, displacements, error_bias, error_stats, text_column
 
 POOLED = "*"
 """Group name of the stills that belong to no swing set: they are centred together."""
@@ -29,8 +29,6 @@ def stills_metrics(frames: pd.DataFrame) -> dict[str, float]:
     for column, suffix in (("D_pred_mm", ""), ("D_raw_mm", ".raw")):
         errors = (evaluation[column] - evaluation["D_gt_mm"]).to_numpy(dtype=np.float64)
         metrics.update(error_stats(errors, suffix))
-        finite = errors[np.isfinite(errors)]
-        if finite.size:
-            metrics[f"disp_bias_mm{suffix}"] = float(finite.mean())
+        metrics.update(error_bias(errors, suffix))
         metrics.update(displacement_gain(evaluation, column, suffix, by="group"))
     return metrics

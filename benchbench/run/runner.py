@@ -35,7 +35,7 @@ from benchbench.core.contracts import (
 )
 from benchbench.core.frames import frame_points, full_frame_columns, points_to_columns
 from benchbench.core.keypoints import CROP_SIZE, crop_offset
-from benchbench.core.registry import find_plugin
+from benchbench.core.registry import PIPELINE_AXES, find_plugin
 from benchbench.metrics.bins import nan_points, point_metrics
 from benchbench.metrics.roi import roi_hit_rate
 from benchbench.metrics.sequence import sequence_metrics
@@ -46,8 +46,6 @@ from benchbench.run.contracts_check import check_corrupted, check_step, checked_
 from benchbench.run.locks import KeyBusy, key_lock
 from benchbench.run.records import environment, find_ok_record, run_key, store_record
 from benchbench.run.speed import measure_speed
-
-PIPELINE_AXES: tuple[str, ...] = ("dataset", "corruption", "roi", "detector", "backend", "tracker")
 
 
 @dataclass

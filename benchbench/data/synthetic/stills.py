@@ -17,7 +17,7 @@ from benchbench.data.synthetic.crops import centred_box, crop_boxes
 from benchbench.data.synthetic.params import BACKGROUNDS
 from benchbench.data.synthetic.sampling import sample_scene
 from benchbench.data.synthetic.render import frame_keypoints, lateral_mm_per_px, render
-from benchbench.data.synthetic.scene import build_scene
+from benchbench.data.synthetic.scene import Scene, build_scene
 from benchbench.data.workers import render_parallel
 from benchbench.core.keypoints import crop_offset
 
@@ -64,6 +64,23 @@ def scene_rng(spec: StillsSpec, index: int) -> np.random.Generator:
     return np.random.default_rng([spec.seed, index])
 
 
+def scene_crop_splits(spec: StillsSpec, index: int, splits: list[str]) -> list[str]:
+    """The splits of one scene's crops, out of crop_splits(spec)."""
+    return splits[index * spec.crops_per_scene:(index + 1) * spec.crops_per_scene]
+
+
+def scene_split(spec: StillsSpec, index: int, splits: list[str]) -> str:
+    """The split a scene as a whole belongs to (its full frame, its swing set): that of most of its crops."""
+    # ties go to the first split in SPLITS order: a set's order follows the per-process string hash,
+    # so picking from one put a boundary scene's full frame in a different split in each process
+    return max(SPLITS, key=scene_crop_splits(spec, index, splits).count)
+
+
+def scene_info(spec: StillsSpec, index: int, scene: Scene) -> dict[str, Any]:
+    """The extras every label of a scene carries: its scale at P_r1, index, background and seed."""
+    return {"mm_per_px": lateral_mm_per_px(scene), "scene": index, "background": scene.params.background, "seed": spec.seed}
+
+
 def render_scene(spec: StillsSpec, index: int, root: Path, splits: list[str]) -> int:
     """Render and write one scene: its full frame (with RoI box) and its crops; returns crops written."""
     rng = scene_rng(spec, index)
@@ -71,13 +88,10 @@ def render_scene(spec: StillsSpec, index: int, root: Path, splits: list[str]) ->
     scene = build_scene(params)
     keypoints = frame_keypoints(scene)
     frame = (params.camera.width, params.camera.height)
-    mm_per_px = lateral_mm_per_px(scene)
     roi = centred_box(keypoints, frame)
-    info = {"mm_per_px": mm_per_px, "scene": index, "background": params.background, "seed": spec.seed}
-    mine = splits[index * spec.crops_per_scene:(index + 1) * spec.crops_per_scene]
-    # ties go to the first split in SPLITS order: a set's order follows the per-process string hash,
-    # so picking from one put a boundary scene's full frame in a different split in each process
-    full_split = max(SPLITS, key=mine.count)
+    info = scene_info(spec, index, scene)
+    mine = scene_crop_splits(spec, index, splits)
+    full_split = scene_split(spec, index, splits)
     stem = f"scene{index:04d}"
     write_sample(root, full_split, stem, render(scene), keypoints, {**info, "roi_box": list(roi)}, suffix="full")
     for k, box in enumerate(crop_boxes(keypoints, spec.crops_per_scene, rng, frame)):

@@ -19,13 +19,15 @@ from tqdm import tqdm
 from benchbench.data.cache import generation_lock, is_complete, params_hash, publish
 from benchbench.data.labelme import write_sample
 from benchbench.data.synthetic.crops import crop_boxes
-from benchbench.data.synthetic.render import frame_keypoints, lateral_mm_per_px, render
+from benchbench.data.synthetic.render import frame_keypoints, render
 from benchbench.data.synthetic.sampling import sample_scene
 from benchbench.data.synthetic.scene import build_scene
-from benchbench.data.synthetic.stills import GENERATOR_VERSION, SPLITS, StillsSpec, crop_splits, scene_rng
+from benchbench.data.synthetic.stills import SPLITS, StillsSpec, crop_splits, scene_info, scene_rng, scene_split
 from benchbench.data.workers import render_parallel
 from benchbench.core.keypoints import crop_offset
 
+SWING_VERSION = "swing-1"
+"""Bump when the look of the swing sets changes apart from the stills': it is part of their cache key."""
 SWING_MARGIN_MM = 0.5
 """The positions stop this far short of both ends of the play (flange on the gauge face, far end)."""
 
@@ -38,13 +40,17 @@ def swing_clearances(play: float, shifts: int) -> np.ndarray:
 def split_scenes(spec: StillsSpec, split: str) -> list[int]:
     """The scenes whose crops fall (mostly) in `split`: the same scenes as the stills of that split."""
     splits = crop_splits(spec)
-    per = spec.crops_per_scene
-    return [i for i in range(spec.n_scenes) if max(SPLITS, key=splits[i * per:(i + 1) * per].count) == split]
+    return [i for i in range(spec.n_scenes) if scene_split(spec, i, splits) == split]
+
+
+def swing_key(spec: StillsSpec, split: str, shifts: int) -> dict[str, Any]:
+    """What fixes the swing sets of one split: the stills' key, the split, the shifts and this generator's version."""
+    return {**spec.key(), "split": split, "shifts": shifts, "swing": SWING_VERSION}
 
 
 def swing_folder(spec: StillsSpec, split: str, shifts: int, cache_dir: str | Path | None = None) -> Path:
     """The cache folder of the swing sets of one split: beside the stills, keyed on them and the shifts."""
-    key = {**spec.key(), "split": split, "shifts": shifts, "swing": "swing-1"}
+    key = swing_key(spec, split, shifts)
     return spec.folder(cache_dir).parent / f"swing-{params_hash(key)}"
 
 
@@ -60,10 +66,8 @@ def render_swing(spec: StillsSpec, index: int, shifts: int, root: Path, split: s
     # one box for the whole set, drawn from a stream of its own, so only the flange moves in it
     box = crop_boxes(np.concatenate(points), 1, np.random.default_rng([spec.seed, index, 1]), frame)[0]
     for k, (scene, keypoints) in enumerate(zip(scenes, points)):
-        info: dict[str, Any] = {
-            "mm_per_px": lateral_mm_per_px(scene), "scene": index, "background": params.background, "seed": spec.seed,
-            "roi_box": list(box), "group": f"scene{index:04d}", "shift": k, "clearance_mm": scene.params.wheel.clearance,
-        }
+        info = {**scene_info(spec, index, scene), "roi_box": list(box), "group": f"scene{index:04d}", "shift": k,
+                "clearance_mm": scene.params.wheel.clearance}
         write_sample(root, split, f"scene{index:04d}_shift{k}", render(scene, window=box),
                      crop_offset(keypoints, box[:2]), info)
     return shifts
@@ -93,5 +97,4 @@ def generate_swing(spec: StillsSpec, split: str, shifts: int, cache_dir: str | P
         for done in render_parallel(_work, jobs, workers):
             bar.update(done)
         bar.close()
-        key = {**spec.key(), "split": split, "shifts": shifts, "stills_version": GENERATOR_VERSION}
-        return publish(tmp, final, {"spec": key, "crops": {split: len(jobs) * shifts}, "kind": "synthetic_swing"})
+        return publish(tmp, final, {"spec": swing_key(spec, split, shifts), "crops": {split: len(jobs) * shifts}, "kind": "synthetic_swing"})
