@@ -101,12 +101,19 @@ def checkpoint_meta(payload: dict[str, Any]) -> CheckpointMeta:
     return CheckpointMeta(**meta)
 
 
-def load_into(network: nn.Module, path: str | Path, input_shape: tuple[int, int, int]) -> CheckpointMeta:
-    """Load a checkpoint into `network` (as float32), refusing one of another network class or input shape."""
+def load_into(network: nn.Module, path: str | Path, input_shape: tuple[int, int, int],
+              grow: bool = False) -> CheckpointMeta:
+    """Load a checkpoint into `network` (as float32), refusing one of another network class or input shape.
+
+    With `grow`, a checkpoint of the network's `grows_from` class is accepted too: its weights
+    fill the parameters the two share, and the network's own additions keep their initial values.
+    """
     payload = read_checkpoint(path)
     meta = checkpoint_meta(payload)
     expected = network_class_name(network)
-    if meta.network_class != expected:
+    parent = getattr(type(network), "grows_from", None)
+    growing = grow and parent is not None and meta.network_class == f"{parent.__module__}.{parent.__qualname__}"
+    if meta.network_class != expected and not growing:
         raise CheckpointMismatch(
             f"checkpoint {path} holds a {meta.network_class} (detector {meta.detector!r}), "
             f"not the {expected} this detector needs"
@@ -116,8 +123,11 @@ def load_into(network: nn.Module, path: str | Path, input_shape: tuple[int, int,
             f"checkpoint {path} was trained for input {tuple(meta.input_shape)}, not {tuple(input_shape)}"
         )
     reference = network.state_dict()
+    unknown = sorted(set(payload["state_dict"]) - set(reference))
+    if growing and unknown:
+        raise CheckpointMismatch(f"checkpoint {path} has weights {unknown[:3]} that {expected} does not")
     weights = {k: v.to(reference[k].dtype) if k in reference else v for k, v in payload["state_dict"].items()}
-    network.load_state_dict(weights)
+    network.load_state_dict(weights, strict=not growing)
     return meta
 
 

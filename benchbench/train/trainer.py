@@ -91,7 +91,8 @@ class TrainConfig:
     """Continue from <out>/last.pt where it exists."""
     init: str = ""
     """Start from this checkpoint's weights (the shipped ones, say) with a fresh optimiser and
-    schedule; a network of another class or input shape is refused. Ignored when resuming."""
+    schedule; a network of another class or input shape is refused, except the class a network
+    grows from (a LightPointNet checkpoint for lightpointnet_skip). Ignored when resuming."""
     bf16: bool = True
     """bfloat16 autocast for forward and backward (faster on CPUs with AVX-512 BF16 / AMX)."""
     channels_last: bool = True
@@ -397,7 +398,7 @@ def train(cfg: DictConfig, command: str = "") -> Path:
         print(f"resuming from {resume_file} after epoch {state['epoch']}", file=sys.stderr)
     elif cfg.init:
         try:
-            start = load_into(net, Path(cfg.init).expanduser(), (3, CROP_SIZE, CROP_SIZE))
+            start = load_into(net, Path(cfg.init).expanduser(), (3, CROP_SIZE, CROP_SIZE), grow=True)
         except (FileNotFoundError, ValueError) as exc:  # CheckpointMismatch is a ValueError
             raise SystemExit(f"benchbench.train: init={cfg.init}: {exc}") from exc
         print(f"starting from {cfg.init} ({start.epochs} epochs of {start.detector})", file=sys.stderr)
