@@ -9,7 +9,8 @@ import torch
 from benchbench.core.keypoints import cell_to_pixel, pixel_to_cell
 from benchbench.nn.blazepose import BlazePose
 from benchbench.nn.decode import ArgmaxDecoder, IntegralDecoder
-from benchbench.nn.lightpointnet import TAB2_BNECKS, LightPointNet
+from benchbench.nn.checkpoints import CheckpointMeta, CheckpointMismatch, load_into, save_checkpoint
+from benchbench.nn.lightpointnet import TAB2_BNECKS, LightPointNet, LightPointNetSkip
 from benchbench.nn.poseresnet import PoseResNet
 from benchbench.nn.receptionnet import ReceptionNet
 
@@ -54,8 +55,26 @@ def test_lightpointnet_follows_tab2() -> None:
     assert net.heatmaps(x).shape == (1, 3, 64, 64)
 
 
+def test_a_lightpointnet_checkpoint_grows_into_the_skip_variant_unchanged(tmp_path) -> None:
+    torch.manual_seed(0)
+    parent = LightPointNet().eval()
+    path = save_checkpoint(tmp_path / "lpn.pt", parent, CheckpointMeta("lightpointnet", "", (3, 256, 256)))
+    grown = LightPointNetSkip()
+    with pytest.raises(CheckpointMismatch, match="LightPointNet"):
+        load_into(grown, path, (3, 256, 256))  # only training's init grows a network
+    load_into(grown, path, (3, 256, 256), grow=True)
+    x = torch.randn(2, 3, 256, 256)
+    with torch.inference_mode():
+        assert torch.equal(parent(x), grown.eval()(x))
+    # the skips are where the variant differs: once non-zero, they move the points
+    torch.nn.init.normal_(grown.skips[2].weight, std=0.1)
+    with torch.inference_mode():
+        assert not torch.allclose(parent(x), grown(x))
+    assert params(grown) - params(parent) == (48 + 24 + 16 + 3) * 256
+
+
 @pytest.mark.parametrize("network", [
-    LightPointNet, ReceptionNet, pytest.param(PoseResNet, marks=pytest.mark.slow), pytest.param(BlazePose, marks=pytest.mark.slow),
+    LightPointNet, LightPointNetSkip, ReceptionNet, pytest.param(PoseResNet, marks=pytest.mark.slow), pytest.param(BlazePose, marks=pytest.mark.slow),
 ])
 def test_forward_returns_points_in_input_pixels(network: type) -> None:
     torch.manual_seed(0)

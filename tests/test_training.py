@@ -159,3 +159,28 @@ def test_init_starts_from_a_checkpoint_and_refuses_another_network(tmp_path: Pat
     assert all(torch.equal(trained[n].float(), shipped[n].float()) for n in names)
     with pytest.raises(SystemExit, match=r"init=.*LightPointNet.*ReceptionNet"):
         train(compose_config(["detector=receptionnet", f"out={tmp_path / 'rn'}", *overrides]))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("detector", ["poseresnet", "blazepose"])
+def test_heatmap_networks_form_peaks_at_the_points_within_a_few_hundred_steps(detector: str, tmp_path: Path) -> None:
+    """The heatmap objective gives peaks early: after 240 steps on 16 real crops most peaks sit within 2 cells."""
+    overrides = [f"detector={detector}", "profile=quick", "profile.epochs=60", "profile.stage2_epochs=0",
+                 "profile.max_steps=240", "profile.train_limit=16", "profile.val_limit=4", "profile.batch_size=4",
+                 "profile.milestones=[0.9]", "augment.entries=[]", f"out={tmp_path / 'run'}", "dataset.n_scenes=8",
+                 f"dataset.cache_dir={tmp_path / 'data'}", "workers=0"]
+    cfg = compose_config(overrides)
+    train(cfg)
+    cls = get_plugin_class("detector", detector)
+    net = cls.build_network(cls.Config(name=detector))
+    load_into(net, tmp_path / "run" / "last.pt", (3, 256, 256))
+    from benchbench.train.trainer import as_batch, load_split
+
+    split = load_split(cfg.dataset, "train", 16)
+    with torch.inference_mode():
+        maps = net.eval().heatmaps(as_batch(split.images, channels_last=False)).float()
+    flat = maps.reshape(*maps.shape[:2], -1).argmax(-1)
+    peaks = torch.stack([flat % 64, flat // 64], dim=-1).numpy()
+    off = np.abs(peaks - pixel_to_cell(split.keypoints)).max(axis=-1)
+    print(f"{detector}: {np.mean(off <= 2):.0%} of peaks within 2 cells, median {np.median(off):.1f} cells")
+    assert np.mean(off <= 2) >= 0.75

@@ -3,7 +3,7 @@
 Adam with a multistep schedule, shuffled batches, corruption augmentation, validation every
 epoch keeping the best checkpoint by validation error (never test), resume from the last
 checkpoint, seeds. The objective comes from the detector plugin: integral L1 loss on
-normalised coordinates, heatmap MSE against Gaussian targets, or BlazePose's two stages.
+normalised coordinates, heatmap cross-entropy against Gaussian targets, or BlazePose's two stages.
 The config is Hydra's, built from the same ConfigStore nodes as a benchmark run.
 """
 
@@ -194,8 +194,23 @@ def coordinate_l1(points: torch.Tensor, keypoints: torch.Tensor) -> torch.Tensor
     return (points.float() - keypoints).abs().mean() / CROP_SIZE
 
 
+def heatmap_kl(logits: torch.Tensor, keypoints: torch.Tensor, sigma: float) -> torch.Tensor:
+    """KL(Gaussian target ‖ softmax over each map), averaged over maps: logits (N, K, H, W), points (N, K, 2) px.
+
+    A softmax over the cells makes a flat map cost log(H·W) ≈ 8.3 nats on 64×64 maps, so the
+    peak is what lowers the loss from the first step. An MSE against the same targets rates a
+    map of zeros within 0.003 of a perfect one (a σ = 2 Gaussian covers 0.3% of the cells), and
+    the maps of the heatmap networks stalled there, flat and without peaks.
+    """
+    n, k, h, w = logits.shape
+    log_prob = torch.log_softmax(logits.float().reshape(n, k, h * w), dim=-1)
+    target = gaussian_targets(keypoints, h, sigma).reshape(n, k, h * w)
+    target = target / target.sum(dim=-1, keepdim=True).clamp_min(1e-12)
+    return (target * (torch.log(target.clamp_min(1e-12)) - log_prob)).sum(dim=-1).mean()
+
+
 def integral_loss(net: nn.Module, x: torch.Tensor, keypoints: torch.Tensor, options: LossOptions) -> torch.Tensor:
-    """Integral L1 loss, plus `heatmap_weight` × KL(Gaussian target ‖ softmax heatmap) where weighted.
+    """Integral L1 loss, plus `heatmap_weight` × heatmap_kl where weighted.
 
     The regulariser (DSNT, Nibali et al. 2018) gives every cell a gradient from the first step,
     where the L1 term alone only moves the softmax's centre of mass; its optimum is the same point.
@@ -203,12 +218,7 @@ def integral_loss(net: nn.Module, x: torch.Tensor, keypoints: torch.Tensor, opti
     if not options.heatmap_weight:
         return coordinate_l1(net(x), keypoints)
     logits = net.heatmaps(x).float()
-    n, k, h, w = logits.shape
-    log_prob = torch.log_softmax(logits.reshape(n, k, h * w), dim=-1)
-    target = gaussian_targets(keypoints, h, options.sigma).reshape(n, k, h * w)
-    target = target / target.sum(dim=-1, keepdim=True).clamp_min(1e-12)
-    kl = (target * (torch.log(target.clamp_min(1e-12)) - log_prob)).sum(dim=-1).mean()
-    return coordinate_l1(net.decode(logits), keypoints) + options.heatmap_weight * kl
+    return coordinate_l1(net.decode(logits), keypoints) + options.heatmap_weight * heatmap_kl(logits, keypoints, options.sigma)
 
 
 def regression_loss(net: nn.Module, x: torch.Tensor, keypoints: torch.Tensor, options: LossOptions) -> torch.Tensor:
@@ -217,9 +227,11 @@ def regression_loss(net: nn.Module, x: torch.Tensor, keypoints: torch.Tensor, op
 
 
 def heatmap_loss(net: nn.Module, x: torch.Tensor, keypoints: torch.Tensor, options: LossOptions) -> torch.Tensor:
-    """MSE between the raw heatmaps and Gaussian targets of `sigma` cells."""
-    heatmaps = net.heatmaps(x).float()
-    return nn.functional.mse_loss(heatmaps, gaussian_targets(keypoints, heatmaps.shape[-1], options.sigma))
+    """Cross-entropy of each heatmap's softmax against a Gaussian target of `sigma` cells (heatmap_kl).
+
+    The networks still decode by argmax of the raw maps, which the softmax leaves in place.
+    """
+    return heatmap_kl(net.heatmaps(x), keypoints, options.sigma)
 
 
 @dataclass
