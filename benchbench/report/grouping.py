@@ -12,6 +12,10 @@ NO_EFFECT: tuple[str, ...] = ("cfg.force", "cfg.output.", "cfg.dataset.cache_dir
 STD = " (std)"
 """Suffix of the column holding a metric's standard deviation over the seeds of a row."""
 SAMPLE_METRICS: tuple[str, ...] = ("n_samples", "n_frames")
+RECORD = "record"
+"""Column of the records DataFrame holding the file each record was read from."""
+RECORDS = "records"
+"""Column a table gets on request: per row, the files of the records it averages."""
 
 
 def is_seed(column: str) -> bool:
@@ -72,7 +76,11 @@ def aggregate(frame: pd.DataFrame, by: list[str], metrics: list[str]) -> pd.Data
     return table
 
 
+def row_values(frame: pd.DataFrame, by: list[str], column: str) -> pd.Series:
+    """Per row of `by` (in the order of `aggregate`), the list of `column`'s values of its records."""
+    return hashable(frame, by).groupby(by, dropna=False, sort=True)[column].agg(list)
+
+
 def row_statuses(frame: pd.DataFrame, by: list[str]) -> pd.Series:
     """Per row of `by`, the statuses of its records joined: 'ok', 'unavailable', 'failed/ok', ..."""
-    grouped = hashable(frame, by).groupby(by, dropna=False, sort=True)["status"]
-    return grouped.agg(lambda s: "/".join(sorted(set(s))))
+    return row_values(frame, by, "status").map(lambda s: "/".join(sorted(set(s))))

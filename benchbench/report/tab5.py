@@ -9,7 +9,7 @@ from __future__ import annotations
 import pandas as pd
 
 from benchbench.report.cells import MISSING
-from benchbench.report.grouping import aggregate, honest_by, row_statuses
+from benchbench.report.grouping import RECORD, RECORDS, aggregate, honest_by, row_statuses, row_values
 
 FPS_METRICS: dict[str, str] = {
     "throughput": "throughput_fps.b16",
@@ -71,11 +71,13 @@ def backend_and_precision(frame: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame({"backend": backend.where(net, MISSING), "precision": precision.where(net, MISSING)})
 
 
-def tab5(frame: pd.DataFrame, fps: str = "throughput", include_all: bool = False) -> pd.DataFrame:
+def tab5(frame: pd.DataFrame, fps: str = "throughput", include_all: bool = False,
+         records: bool = False) -> pd.DataFrame:
     """Rows detector × backend × precision: n, params, true MACs and FLOPs, the paper counter's MACs, and FPS.
 
     Only ok runs unless include_all (then with a status column); a detector without a network has
-    MISSING as backend and precision, and no sizes.
+    MISSING as backend and precision, and no sizes. With `records`, a column RECORDS lists
+    each row's record files.
     """
     if frame.empty:
         raise ValueError("no records found")
@@ -91,16 +93,19 @@ def tab5(frame: pd.DataFrame, fps: str = "throughput", include_all: bool = False
     table = aggregate(data, keys, [*SIZE_METRICS, speed])
     if include_all:
         table.insert(0, "status", row_statuses(data, keys))
+    if records:
+        table[RECORDS] = row_values(data, keys, RECORD)
     table.index.names = [c.removeprefix("cfg.") for c in keys]
     return table
 
 
 def precision_changes(frame: pd.DataFrame, metrics: tuple[str, ...] = ACCURACY_METRICS,
-                      reference: str = "pytorch fp32") -> pd.DataFrame:
+                      reference: str = "pytorch fp32", records: bool = False) -> pd.DataFrame:
     """Accuracy of every backend variant and its change against the `reference` variant's run on the same data.
 
     Runs are matched on detector, dataset (with its options), corruption (with severity), RoI and
     tracker; a run without a matching reference (and a detector without a network) shows no change.
+    With `records`, a column RECORDS lists each row's record files (not the reference's).
     """
     data = frame[frame["status"] == "ok"]
     if data.empty:
@@ -116,7 +121,10 @@ def precision_changes(frame: pd.DataFrame, metrics: tuple[str, ...] = ACCURACY_M
         raise ValueError(f"records have none of the accuracy metrics {', '.join(metrics)}")
     shown = [c for c in ("detector", "variant", "dataset", "corruption", "tracker") if c in data.columns]
     keys = honest_by(data, shown, same)
-    flat = aggregate(data, keys, present).reset_index()
+    flat = aggregate(data, keys, present)
+    if records:
+        flat[RECORDS] = row_values(data, keys, RECORD)
+    flat = flat.reset_index()
     others = [k for k in keys if k != "variant"]
     base = flat.loc[flat["variant"] == reference, others + present]
     joined = flat.merge(base, on=others, how="left", suffixes=("", ".ref"))

@@ -1,4 +1,4 @@
-"""python -m benchbench.report: tables (Markdown, LaTeX, CSV) and figures from run records."""
+"""python -m benchbench.report: tables (Markdown, LaTeX, CSV, an HTML page) and figures from run records."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from benchbench.metrics.bins import BIN_NAMES
 from benchbench.metrics.sequence import implausibility_table
 from benchbench.plots.save import save_figure
 from benchbench.report.cells import key_text, to_markdown
-from benchbench.report.grouping import aggregate, honest_by, row_statuses
+from benchbench.report.grouping import RECORD, RECORDS, aggregate, honest_by, row_statuses, row_values
 from benchbench.report.latex import to_latex
 from benchbench.run.records import iter_record_files, read_record
 from benchbench.run.summary import HEADLINE_METRICS
@@ -45,12 +45,12 @@ def record_row(record: dict[str, Any]) -> dict[str, Any]:
 
 
 def load_records(paths: Iterable[str | Path]) -> pd.DataFrame:
-    """Every record under the given files or folders as one DataFrame, one row per record."""
+    """Every record under the given files or folders as one DataFrame, one row per record, its file under RECORD."""
     files = iter_record_files(paths)
     rows, bad = [], []
     for path in files:
         try:
-            rows.append(record_row(read_record(path)))
+            rows.append({**record_row(read_record(path)), RECORD: str(path)})
         except ValueError as exc:
             bad.append(str(exc))
     if bad:
@@ -85,8 +85,11 @@ def row_keys(data: pd.DataFrame, by: list[str] | None) -> list[str]:
 
 
 def make_table(frame: pd.DataFrame, by: list[str] | None, metrics: list[str],
-               include_all: bool = False) -> pd.DataFrame:
-    """Rows keyed by `by` (None: every axis and option that varies), n, and each metric's mean (± std over seeds)."""
+               include_all: bool = False, records: bool = False) -> pd.DataFrame:
+    """Rows keyed by `by` (None: every axis and option that varies), n, and each metric's mean (± std over seeds).
+
+    With `records`, a column RECORDS lists each row's record files.
+    """
     if frame.empty:
         raise ValueError("no records found")
     data = frame if include_all else frame[frame["status"] == "ok"]
@@ -97,23 +100,31 @@ def make_table(frame: pd.DataFrame, by: list[str] | None, metrics: list[str],
     table = aggregate(data.rename(columns={resolve_column(data, m): m for m in metrics}), keys, metrics)
     if include_all:
         table.insert(0, "status", row_statuses(data, keys))
+    if records:
+        table[RECORDS] = row_values(data, keys, RECORD)
     table.index.names = [c.removeprefix("cfg.") for c in keys]
     return table
 
 
-def tab4(frame: pd.DataFrame) -> pd.DataFrame:
-    """Tab. 4 of the paper: per sequence, detector and tracker, frames and implausible detections."""
+def tab4(frame: pd.DataFrame, records: bool = False) -> pd.DataFrame:
+    """Tab. 4 of the paper: per sequence, detector and tracker, frames and implausible detections.
+
+    With `records`, a column RECORDS lists each row's record files.
+    """
     ok = frame[frame["status"] == "ok"]
     per_sequence = [{k: v for k, v in row.items() if "@" in str(k) and pd.notna(v)} for _, row in ok.iterrows()]
     has = pd.Series([bool(p) for p in per_sequence], index=ok.index, dtype=bool)
     if not has.any():
         raise ValueError("no ok records of sequences (run e.g. python -m benchbench dataset=synthetic_sequences)")
     keys = honest_by(ok[has], ["detector", "tracker"])
-    tables = [implausibility_table(values).reset_index().assign(**{c: row[c] for c in keys})
+    carried = keys + [RECORD] if records else keys
+    tables = [implausibility_table(values).reset_index().assign(**{c: row[c] for c in carried})
               for (_, row), values in zip(ok.iterrows(), per_sequence) if values]
     rows = pd.concat(tables)
-    metrics = [c for c in rows.columns if c != "sequence" and c not in keys]
+    metrics = [c for c in rows.columns if c != "sequence" and c not in carried]
     table = aggregate(rows, ["sequence"] + keys, metrics)
+    if records:
+        table[RECORDS] = row_values(rows, ["sequence"] + keys, RECORD)
     table.index.names = [c.removeprefix("cfg.") for c in table.index.names]
     return table
 
@@ -168,7 +179,7 @@ def main(argv: list[str] | None = None) -> int:
         prog="python -m benchbench.report",
         description="Read benchbench run records (JSON, searched recursively) into one table and write it "
         "as Markdown and LaTeX (readable headers, percentages, best in bold) and CSV (raw values), plus the "
-        "error-bin figures as PDF, SVG and PNG. Only records whose configs differ in nothing but the seed "
+        "error-bin figures as PDF, SVG and PNG (with --html, all on one static page). Only records whose configs differ in nothing but the seed "
         "share a row (mean ± std, n records); a metric a record lacks is shown as '–', never as zero.",
     )
     parser.add_argument("paths", nargs="+", help="record files or folders holding them (e.g. results/)")
@@ -195,7 +206,13 @@ def main(argv: list[str] | None = None) -> int:
                         "(Fig. 9 and 13 bins, Tab. 4, Tab. 5, precision) from every records folder under the "
                         "paths into --out (default: <first path>/paper), with paper.md setting each headline "
                         "number beside the paper's published value; --table, --by and --metrics are not used")
+    parser.add_argument("--html", action="store_true", help="also write <table>.html into --out: one static page "
+                        "(no server, nothing fetched) with the table sortable by column and filterable by row key, "
+                        "the figures, and each row's record files and run folders linked; the view is kept in "
+                        "the address (#sort=n&dir=desc&detector=...); not with --paper")
     args = parser.parse_args(argv)
+    if args.paper and args.html:
+        parser.error("--html writes the page of one table: leave out --paper")
     if args.paper:
         from benchbench.report.paper import write_paper
 
@@ -212,23 +229,31 @@ def main(argv: list[str] | None = None) -> int:
         frame = load_records(args.paths)
         by = _split(args.by) if args.by else None
         if args.table == "metrics":
-            table = make_table(frame, by, _split(args.metrics), include_all=args.all)
+            table = make_table(frame, by, _split(args.metrics), include_all=args.all, records=args.html)
         elif args.table == "tab4":
-            table = tab4(frame)
+            table = tab4(frame, records=args.html)
         else:
             from benchbench.report.tab5 import precision_changes, tab5
 
-            table = tab5(frame, args.fps, args.all) if args.table == "tab5" else precision_changes(frame)
+            table = tab5(frame, args.fps, args.all, records=args.html) if args.table == "tab5" \
+                else precision_changes(frame, records=args.html)
     except (ValueError, FileNotFoundError) as exc:
         print(f"benchbench.report: {exc}", file=sys.stderr)
         return 2
+    records = table.pop(RECORDS).tolist() if args.html else []
     out = args.out or Path(args.paths[0]) / "report"
     # Tab. 4's rows of different sequences are not comparable: its best is per sequence
     best_within = "sequence" if args.table == "tab4" else None
-    written = write_tables(table, out, "table" if args.table == "metrics" else args.table, best_within)
+    stem = "table" if args.table == "metrics" else args.table
+    written = write_tables(table, out, stem, best_within)
     if not args.no_figures and args.table == "metrics":
         for point in ("mean3", "P_w", "P_r1"):
             written.extend(bins_figure(frame, by, point, out / f"bins_{point}"))
+    if args.html:
+        from benchbench.report.html import write_page
+
+        written.append(write_page(table, records, out / f"{stem}.html", f"benchbench report: {stem} of "
+                                  + ", ".join(args.paths), [p for p in written if p.suffix == ".svg"], best_within))
     print(to_markdown(table, best_within))
     print("\nwrote " + ", ".join(map(str, written)))
     return 0
