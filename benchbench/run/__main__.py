@@ -121,6 +121,7 @@ def main() -> int:
 
     from benchbench.run.runner import run
     from benchbench.run.summary import format_summary
+    from benchbench.run.sweep import ENDED
 
     @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
     def task(cfg: DictConfig) -> dict[str, Any]:
@@ -130,8 +131,11 @@ def main() -> int:
             print(format_summary(record))
         return record
 
+    ENDED.clear()  # the tally of this call's sweep only
     task()
-    return 1 if "failed" in statuses else 0
+    # `statuses` holds the runs of this process only (a single run, a sweep on Hydra's basic launcher);
+    # the sweep callback's tally also counts the jobs that a launcher ran in other processes
+    return 1 if "failed" in statuses or ENDED["failed"] else 0
 
 
 if __name__ == "__main__":
