@@ -122,7 +122,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict[str, Any]:
             record["status"] = "ok"
         except KeyBusy as exc:
             return {**record, "status": "skipped", "skipped": True, "skip_reason": str(exc)}
-        except BackendUnavailable as exc:
+        except (BackendUnavailable, MissingWeights) as exc:  # not a fault of the run: the message says what it needs
             record.update(status="unavailable", error=str(exc))
         except Exception as exc:  # a failing run is recorded, so that a sweep goes on
             record.update(status="failed", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
