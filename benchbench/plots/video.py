@@ -9,6 +9,7 @@ import cv2
 import numpy as np
 
 from benchbench.core.keypoints import displacement_mm
+from benchbench.data.video import VideoWriter
 
 VERDICT_COLOURS: dict[str, tuple[int, int, int]] = {
     "accepted": (40, 220, 40),
@@ -16,7 +17,6 @@ VERDICT_COLOURS: dict[str, tuple[int, int, int]] = {
     "inherited": (240, 40, 40),
 }
 """RGB colour of the points for each verdict."""
-FOURCC: dict[str, str] = {".mp4": "mp4v", ".avi": "MJPG"}
 
 
 def draw_tracked_frame(
@@ -61,13 +61,13 @@ def write_tracked_video(
 ) -> Path:
     """Write an .mp4 (mp4v) or .avi (MJPG) of RGB uint8 RoI images with their (N, 3, 2) tracked points drawn."""
     path = Path(path)
-    if path.suffix not in FOURCC:
-        raise ValueError(f"video file must end in {' or '.join(FOURCC)}, got {path.name!r}")
+    if path.suffix.lower() not in VideoWriter.FOURCC:
+        raise ValueError(f"video file must end in {' or '.join(VideoWriter.FOURCC)}, got {path.name!r}")
     points = np.asarray(points, dtype=np.float64)
     if points.ndim != 3 or points.shape[1:] != (3, 2) or len(points) != len(verdicts):
         raise ValueError(f"points must be (N, 3, 2) with one verdict per frame, got {points.shape} and {len(verdicts)}")
     path.parent.mkdir(parents=True, exist_ok=True)
-    writer: cv2.VideoWriter | None = None
+    writer: VideoWriter | None = None
     size: tuple[int, int] | None = None
     count = 0
     try:
@@ -77,16 +77,14 @@ def write_tracked_video(
             frame = draw_tracked_frame(image, points[k], verdicts[k], mm_per_px, scale, caption=f"frame {k}")
             if writer is None:
                 size = (frame.shape[1], frame.shape[0])
-                writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*FOURCC[path.suffix]), float(fps), size)
-                if not writer.isOpened():
-                    raise RuntimeError(f"OpenCV cannot write {path.suffix} video here ({FOURCC[path.suffix]})")
+                writer = VideoWriter(path, float(fps), size)
             if (frame.shape[1], frame.shape[0]) != size:
                 raise ValueError(f"image {k} is {image.shape[1]}×{image.shape[0]}, the first was {size[0] // scale}×{size[1] // scale}")
-            writer.write(cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
+            writer.write(frame)
             count += 1
     finally:
         if writer is not None:
-            writer.release()
+            writer.close()
     if count != len(points):
         raise ValueError(f"{count} images for {len(points)} frames of points")
     return path
