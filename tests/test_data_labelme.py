@@ -8,9 +8,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from PIL import Image
 
 from benchbench.core.config import build_plugin
-from benchbench.data.labelme import ImageError, read_image, scan_split, split_dirs, write_sample
+from benchbench.data.labelme import ImageError, encode_png, read_image, scan_split, split_dirs, write_sample
 from benchbench.core.problems import BadInputError
 
 
@@ -140,3 +141,23 @@ def test_read_image_refuses_garbage(tmp_path: Path) -> None:
     (tmp_path / "x.png").write_bytes(b"garbage")
     with pytest.raises(ImageError, match="does not decode"):
         read_image(tmp_path / "x.png")
+
+
+@pytest.mark.parametrize("height, width", [(1, 1), (1, 7), (5, 1), (3, 256), (256, 256), (1080, 1920)])
+def test_png_encoding_decodes_to_the_same_pixels(tmp_path: Path, height: int, width: int) -> None:
+    # smooth rows and noise, so the Sub filter wraps around 0 and 255
+    rng = np.random.default_rng(height * width)
+    ramp = np.linspace(0, 255, width, dtype=np.float64)[None, :, None] + 60 * np.arange(3)
+    image = ((ramp + rng.normal(0, 40, (height, width, 3))) % 256).astype(np.uint8)
+    path = tmp_path / "x.png"
+    path.write_bytes(encode_png(image))
+    np.testing.assert_array_equal(read_image(path), image)
+    with Image.open(path) as decoded:
+        assert decoded.mode == "RGB"
+        np.testing.assert_array_equal(np.asarray(decoded), image)
+
+
+@pytest.mark.parametrize("image", [np.zeros((4, 4), np.uint8), np.zeros((4, 4, 4), np.uint8), np.zeros((4, 4, 3), np.uint16)])
+def test_png_encoding_refuses_what_is_not_8_bit_rgb(image: np.ndarray) -> None:
+    with pytest.raises(ValueError, match="H×W×3 uint8"):
+        encode_png(image)

@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 
-from benchbench.data.synthetic.render import downsampled, fill_exact, supersampled, to_subpixels
+from benchbench.data.synthetic.render import (
+    AA_SPREAD, OFF_CANVAS, SCALE, SHIFT, downsampled, fill_exact, fixed_polygons, shrink_polygons, supersampled,
+    to_subpixels,
+)
 
 
 def edge_position(profile: np.ndarray, low: float, high: float) -> float:
@@ -56,3 +60,40 @@ def test_a_band_of_a_pixel_or_more_keeps_its_width(width: float) -> None:
     # narrower shapes come out about a pixel wide: cv2's anti-aliasing draws nothing thinner
     row = render_band(20.0, 20.0 + width)[32, :, 1].astype(np.float64)
     assert (row - 40).sum() / 180 == pytest.approx(width, abs=0.1)
+
+
+def random_polygons(rng: np.random.Generator, centres: np.ndarray, vertices: int, spread: float) -> np.ndarray:
+    """Polygons (len(centres), vertices, 2) around the centres: convex, concave and nearly flat ones."""
+    count = len(centres)
+    angles = np.sort(rng.uniform(0, 2 * np.pi, (count, vertices)), axis=1)
+    radii = rng.uniform(0.2, spread, (count, vertices))
+    polygons = np.stack([np.cos(angles) * radii, np.sin(angles) * radii], axis=-1)
+    polygons[: count // 4, :, 1] *= 1e-3  # slivers, which would turn inside out
+    polygons[count // 4: count // 3, 1] = polygons[count // 4: count // 3, 0]  # a repeated vertex
+    return polygons + centres[:, None, :]
+
+
+@pytest.mark.parametrize("vertices", [3, 4, 9, 160])
+def test_shrinking_polygons_together_gives_each_the_bits_it_gets_alone(vertices: int) -> None:
+    rng = np.random.default_rng(vertices)
+    polygons = random_polygons(rng, rng.uniform(-300, 300, (200, 2)), vertices, 40.0)
+    together = shrink_polygons(polygons, AA_SPREAD)
+    for polygon, shrunk in zip(polygons, together):
+        assert shrink_polygons(polygon[None], AA_SPREAD)[0].tobytes() == shrunk.tobytes()
+
+
+def test_polygons_off_the_canvas_are_left_out_without_changing_a_pixel() -> None:
+    rng = np.random.default_rng(1)
+    canvas = np.full((96, 128, 3), 40, dtype=np.uint8)
+    height, width = canvas.shape[:2]
+    # quads from well inside the canvas to beyond the margin past which they are left out, drawn in one call
+    centres = rng.uniform(-OFF_CANVAS - 40, OFF_CANVAS + 40, (600, 2)) + rng.integers(0, 2, (600, 2)) * (width, height)
+    quads = random_polygons(rng, centres, 4, 20.0)
+    assert sum(q is None for q in fixed_polygons(quads, canvas.shape)) > 100
+    drawn = canvas.copy()
+    fill_exact(drawn, quads, (220, 180, 90))
+    every = canvas.copy()
+    fixed = np.round(shrink_polygons(quads, AA_SPREAD) * SCALE).astype(np.int32)
+    cv2.fillPoly(every, list(fixed), (220, 180, 90), cv2.LINE_AA, SHIFT)
+    assert (every != canvas).any()
+    np.testing.assert_array_equal(drawn, every)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import re
+import struct
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,6 +19,7 @@ from typing import Any
 
 import cv2
 import numpy as np
+from isal import isal_zlib
 
 from benchbench.core.problems import Problem, raise_if_any
 from benchbench.core.keypoints import POINT_NAMES
@@ -26,6 +28,7 @@ from benchbench.data.values import box_problem, is_finite_number, is_number, out
 IMAGE_SUFFIXES: tuple[str, ...] = (".png", ".jpg", ".jpeg", ".bmp")
 EXTRA_KEY = "benchbench"
 LABELME_VERSION = "5.2.1"
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
 @dataclass
@@ -158,9 +161,36 @@ def read_image(path: str | Path) -> np.ndarray:
     return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
 
 
+def _png_chunk(kind: bytes, data: bytes) -> bytes:
+    """One PNG chunk: length, type, data and the CRC of type and data."""
+    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", isal_zlib.crc32(data, isal_zlib.crc32(kind)))
+
+
+def encode_png(image: np.ndarray) -> bytes:
+    """An H×W×3 uint8 RGB image as an 8-bit RGB PNG, each row Sub-filtered and deflated at ISA-L's level 1."""
+    image = np.asarray(image)
+    if image.dtype != np.uint8 or image.ndim != 3 or image.shape[2] != 3:
+        raise ValueError(f"expected an H×W×3 uint8 image, got {image.dtype} {image.shape}")
+    height, width = image.shape[:2]
+    flat = image.reshape(height, 3 * width)
+    # filter type 1 (Sub): each byte minus the same channel's byte of the pixel to its left, mod 256
+    rows = np.empty((height, 1 + 3 * width), dtype=np.uint8)
+    rows[:, 0] = 1
+    rows[:, 1:4] = flat[:, :3]
+    np.subtract(flat[:, 3:], flat[:, :-3], out=rows[:, 4:])
+    # ISA-L deflates about three times as fast as zlib's fastest level (OpenCV's PNG default), into
+    # smaller files: on generation's critical path, PNG encoding was as slow as rendering a full frame
+    header = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)
+    return b"".join([PNG_SIGNATURE, _png_chunk(b"IHDR", header),
+                     _png_chunk(b"IDAT", isal_zlib.compress(rows, 1)), _png_chunk(b"IEND", b"")])
+
+
 def write_image(path: str | Path, image: np.ndarray) -> None:
     """Write an H×W×3 uint8 RGB image (format from the suffix)."""
     path = Path(path)
+    if path.suffix.lower() == ".png":
+        path.write_bytes(encode_png(image))
+        return
     ok, encoded = cv2.imencode(path.suffix, cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
     if not ok:
         raise OSError(f"could not encode image for {path}")

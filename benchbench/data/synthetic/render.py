@@ -26,6 +26,8 @@ AA_SPREAD = 0.7
 shrunk by it, so that an edge's 50% crossing lies on the geometry to within a few hundredths
 of a pixel (tests/test_data_render_edges.py)."""
 MAX_MITER = 4.0
+OFF_CANVAS = 16.0
+"""Sub-pixels beyond the canvas edge past which a polygon draws nothing on it (fixed_polygons)."""
 FIELD_STEP = 8
 """Pixels per sample of the smooth fields (light, fog) before they are upsampled."""
 CIRCLE = np.linspace(0.0, 2.0 * np.pi, 160, endpoint=False)
@@ -63,24 +65,36 @@ def lateral_mm_per_px(scene: Scene, pose: Pose | None = None) -> float:
     return float(1.0 / abs(x[1] - x[0]))
 
 
-def shrink_polygon(points: np.ndarray, distance: float) -> np.ndarray:
-    """A simple polygon (N, 2) with every edge moved `distance` inwards; returned as is if too thin."""
-    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-    area = 0.5 * float(np.sum(pts[:, 0] * np.roll(pts[:, 1], -1) - np.roll(pts[:, 0], -1) * pts[:, 1]))
-    edges = np.roll(pts, -1, axis=0) - pts
-    length = np.linalg.norm(edges, axis=1, keepdims=True)
-    if abs(area) < 1e-9 or (length < 1e-12).any():
-        return pts
-    # the inward normal is the edge turned towards the interior, which depends on the winding
-    normals = np.stack([-edges[:, 1], edges[:, 0]], axis=1) / length * np.sign(area)
-    before = np.roll(normals, 1, axis=0)
-    miter = (before + normals) / np.maximum(1.0 + np.sum(before * normals, axis=1), 1.0 / MAX_MITER)[:, None]
-    out = pts + distance * miter
-    shrunk = 0.5 * float(np.sum(out[:, 0] * np.roll(out[:, 1], -1) - np.roll(out[:, 0], -1) * out[:, 1]))
-    if shrunk * area > 0 and abs(shrunk) < abs(area):
-        return out
+def _area(polygons: np.ndarray) -> np.ndarray:
+    """Signed areas (M,) of polygons (M, N, 2) by the shoelace formula."""
+    nxt = np.concatenate([polygons[:, 1:], polygons[:, :1]], axis=1)
+    return 0.5 * np.sum(polygons[..., 0] * nxt[..., 1] - nxt[..., 0] * polygons[..., 1], axis=1)
+
+
+def shrink_polygons(polygons: np.ndarray, distance: float) -> np.ndarray:
+    """Simple polygons (M, N, 2) with every edge moved `distance` inwards; each returned as is if too thin.
+
+    Each comes out as it would alone: the arithmetic is elementwise and the sums run along each
+    polygon, so shrinking a batch does not change a bit of any result (tests/test_data_render_edges.py).
+    """
+    pts = np.asarray(polygons, dtype=np.float64)
+    area = _area(pts)
+    edges = np.concatenate([pts[:, 1:], pts[:, :1]], axis=1) - pts
+    length = np.linalg.norm(edges, axis=2, keepdims=True)
+    flat = (np.abs(area) < 1e-9) | (length[..., 0] < 1e-12).any(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):  # flat polygons divide by 0; they are kept as they are
+        # the inward normal is the edge turned towards the interior, which depends on the winding
+        normals = np.stack([-edges[..., 1], edges[..., 0]], axis=2) / length * np.sign(area)[:, None, None]
+        before = np.concatenate([normals[:, -1:], normals[:, :-1]], axis=1)
+        miter = (before + normals) / np.maximum(1.0 + np.sum(before * normals, axis=2), 1.0 / MAX_MITER)[..., None]
+        out = pts + distance * miter
+        shrunk = _area(out)
+    out[flat] = pts[flat]
     # a shape thinner than twice the distance would turn inside out: shrink it less
-    return shrink_polygon(pts, distance / 2) if distance > AA_SPREAD / 8 else pts
+    thin = ~flat & ~((shrunk * area > 0) & (np.abs(shrunk) < np.abs(area)))
+    if thin.any():
+        out[thin] = shrink_polygons(pts[thin], distance / 2) if distance > AA_SPREAD / 8 else pts[thin]
+    return out
 
 
 def to_subpixels(pixels: np.ndarray) -> np.ndarray:
@@ -100,10 +114,32 @@ def downsampled(canvas: np.ndarray) -> np.ndarray:
     return cv2.resize(canvas, size, interpolation=cv2.INTER_AREA)
 
 
-def fill_exact(canvas: np.ndarray, polygons: list[np.ndarray], colour: tuple) -> None:
-    """Fill polygons given in canvas sub-pixels (float) anti-aliased, with edges where the geometry puts them."""
-    fixed = [np.round(shrink_polygon(q, AA_SPREAD) * SCALE).astype(np.int32) for q in polygons]
-    cv2.fillPoly(canvas, fixed, colour, cv2.LINE_AA, SHIFT)
+def fixed_polygons(polygons: np.ndarray, shape: tuple[int, ...]) -> list[np.ndarray | None]:
+    """Polygons (M, N, 2) in canvas sub-pixels shrunk and in cv2 fixed point, as fill_exact draws them; None off the canvas.
+
+    One off the canvas changes no pixel of it, even drawn in one call with others: it adds an even
+    number of edge crossings beside the canvas to each row, so the fill inside stays the same.
+    Shrinking moves a point at most AA_SPREAD · 2√2 and the anti-aliased edge reaches about one
+    sub-pixel further, so OFF_CANVAS leaves ample room; a crop skips most of the scene this way.
+    """
+    pts = np.asarray(polygons, dtype=np.float64)
+    lo, hi = pts.min(axis=1), pts.max(axis=1)
+    size = np.array([shape[1] - 1, shape[0] - 1], dtype=np.float64)
+    reach = ((hi >= -OFF_CANVAS) & (lo <= size + OFF_CANVAS)).all(axis=1)
+    fixed: list[np.ndarray | None] = [None] * len(pts)
+    if reach.any():
+        shrunk = np.round(shrink_polygons(pts[reach], AA_SPREAD) * SCALE).astype(np.int32)
+        for k, q in zip(np.flatnonzero(reach), shrunk):
+            fixed[k] = q
+    return fixed
+
+
+def fill_exact(canvas: np.ndarray, polygons: np.ndarray | list[np.ndarray], colour: tuple) -> None:
+    """Fill polygons ((M, N, 2), or a list of (N, 2)) in canvas sub-pixels anti-aliased, edges where the geometry puts them."""
+    groups = [polygons] if isinstance(polygons, np.ndarray) else [np.asarray(q, dtype=np.float64)[None] for q in polygons]
+    fixed = [q for group in groups for q in fixed_polygons(group, canvas.shape) if q is not None]
+    if fixed:
+        cv2.fillPoly(canvas, fixed, colour, cv2.LINE_AA, SHIFT)
 
 
 class Painter:
@@ -131,8 +167,8 @@ class Painter:
         """Canvas sub-pixel coordinates (float) of world points; pixel centres stay at integers."""
         return to_subpixels(self.camera.project(points) - self.offset)
 
-    def fill(self, polygons: list[np.ndarray], colour: tuple) -> None:
-        """Fill polygons in canvas sub-pixels with one colour."""
+    def fill(self, polygons: np.ndarray | list[np.ndarray], colour: tuple) -> None:
+        """Fill polygons ((M, N, 2), or a list of (N, 2)) in canvas sub-pixels with one colour."""
         fill_exact(self.canvas, polygons, colour)
 
     def polygon(self, points: np.ndarray, colour: tuple) -> None:
@@ -222,12 +258,14 @@ def draw_rail(p: Painter, rail: RailInstance, ground_y: float) -> None:
     quads = np.stack([pa + rail.z_from * along, pb + rail.z_from * along, pb + rail.z_to * along, pa + rail.z_to * along], 1)
     flat = quads.reshape(-1, 3)
     in_front = (p.camera.depth(flat).reshape(-1, 4) >= 30.0).all(axis=1)
-    pixels = p._pixels(flat).reshape(-1, 4, 2)
+    # faces are drawn one by one (nearer over farther), but shrunk all at once
+    front = np.flatnonzero(in_front)
+    fixed = dict(zip(front, fixed_polygons(p._pixels(flat).reshape(-1, 4, 2)[front], p.canvas.shape)))
     for k, colour in enumerate(colours):
-        if in_front[k]:
-            p.fill([pixels[k]], tuple(float(c) for c in colour))
-        else:
+        if not in_front[k]:
             p.polygon(quads[k], tuple(float(c) for c in colour))
+        elif fixed[k] is not None:
+            cv2.fillPoly(p.canvas, [fixed[k]], tuple(float(c) for c in colour), cv2.LINE_AA, SHIFT)
 
 
 def draw_fastenings(p: Painter, rail: RailInstance, pose: Pose, gauge_side: bool, z_max: float = 4500.0) -> None:
@@ -268,7 +306,7 @@ def draw_fastenings(p: Painter, rail: RailInstance, pose: Pose, gauge_side: bool
     keep = (p.camera.depth(flat).reshape(len(zs), -1) > 50.0).all(axis=1)
     px = p._pixels(flat).reshape(len(zs), 3, 4, 2)[keep]
     for face in range(3):
-        p.fill(list(px[:, face]), colours[face])
+        p.fill(px[:, face], colours[face])
 
 
 def draw_wheel(p: Painter, pose: Pose) -> None:

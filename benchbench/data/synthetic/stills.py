@@ -124,7 +124,9 @@ def _generate(spec: StillsSpec, final: Path, workers: int, progress: bool) -> Pa
     splits = crop_splits(spec)
     jobs = [(spec, i, tmp, splits) for i in range(spec.n_scenes)]
     bar = tqdm(total=spec.n_scenes * spec.crops_per_scene, desc="synthetic stills", unit="crop", disable=not progress)
-    for done in render_parallel(_work, jobs, workers):
+    # a scene is a fraction of a second of work: handed out one at a time, they keep every worker
+    # busy to the end, even a few scenes on many cores
+    for done in render_parallel(_work, jobs, workers, chunksize=1):
         bar.update(done)
     bar.close()
     counts = {s: splits.count(s) for s in SPLITS}

@@ -39,7 +39,9 @@ class Canvas:
         cols = int(round((x_range[1] - x_range[0]) / texel_mm))
         rows = int(round(z_length / texel_mm))
         self.image = np.empty((rows, cols, 3), dtype=np.uint8)
-        self.image[:] = base
+        # one row broadcast from a colour, then copied down: many times faster than broadcasting all rows
+        self.image[0] = base
+        self.image[1:] = self.image[0]
         self.sleeper_phase: float | None = None
 
     def to_texel(self, xz: np.ndarray) -> np.ndarray:
@@ -150,7 +152,14 @@ def concrete(canvas: Canvas, rng: np.random.Generator, base: tuple[int, int, int
     small = rng.normal(0, 1, (max(2, rows // 40), max(2, cols // 40), 1)).astype(np.float32)
     cloud = cv2.resize(cv2.GaussianBlur(small, (0, 0), 1.2), (cols, rows), interpolation=cv2.INTER_CUBIC)
     grain = rng.normal(0, 6, (rows, cols, 1)).astype(np.float32)
-    canvas.image[:] = np.clip(np.asarray(base, np.float32) * (1 + 0.12 * cloud[..., None]) + grain, 0, 255).astype(np.uint8)
+    # base · (1 + 0.12 · cloud) + grain, clipped to 0..255: one channel at a time, since numpy
+    # broadcasting the three channels runs a loop of three per texel, several times slower
+    shade = 1 + 0.12 * cloud
+    surface = np.empty((rows, cols, 3), dtype=np.float32)
+    for channel, value in enumerate(np.asarray(base, np.float32)):
+        np.multiply(value, shade, out=surface[..., channel])
+        surface[..., channel] += grain[..., 0]
+    canvas.image[:] = np.clip(surface, 0, 255, out=surface).astype(np.uint8)
     centres = np.stack([rng.uniform(canvas.x0, canvas.x0 + cols * canvas.texel, stains), rng.uniform(0, canvas.period, stains)], 1)
     spots = _blobs(rng, centres, rng.uniform(30, 220, stains), 10, 0.4)
     for spot, dark in zip(spots, rng.uniform(0.55, 0.9, stains)):
