@@ -13,12 +13,12 @@ import torch
 
 from benchbench.core.config import build_plugin
 from benchbench.nn.complexity import count_complexity
-from benchbench.core.contracts import Backend, BackendUnavailable, Calibration
+from benchbench.core.contracts import Backend, BackendUnavailable
 from benchbench.deploy.deconv import SubPixelConvTranspose, convertible, rewrite_transposed_convs
 from benchbench.deploy.export import INPUT_NAME, OUTPUT_NAME, export_onnx, network_hash
+from benchbench.deploy.image_input import ImageInput
 from benchbench.core.registry import get_plugin_class
-from benchbench.core.registry import get_plugin_class
-from benchbench.run.speed import PIPELINE_STAGES, measure_speed, pipeline_fps
+from benchbench.run.speed import measure_speed
 from benchbench_plugins.backends.pytorch import bf16_supported
 from benchbench_plugins.backends.tensorrt import missing_requirements
 from support.tiny_detectors import lightpointnet_detector, sketches, tiny_detector
@@ -202,6 +202,20 @@ def test_onnxruntime_int8_of_the_rewritten_decoder_has_integer_convs_only(labelm
     assert ops.count("Conv") == 1 and ops.count("QLinearConv") >= 6
 
 
+def test_onnxruntime_int8_leaves_the_layers_of_little_work_in_float(labelme_root: Path) -> None:
+    # the tiny net's 11.4 M multiply-adds: the stem (3.5 M), the strided conv (2.4 M) and the decoder's four
+    # phase convs (1.05 M each) carry 5 % or more; the depthwise and 1×1 convs, the interleave and the
+    # heatmap layer less
+    detector = tiny_detector(seed=25)
+    calibration = {"dataset": {"name": "labelme", "root": str(labelme_root), "split": "train"}, "images": 2}
+    predict = backend("onnxruntime", precision="int8",
+                      int8={"format": "qoperator", "min_macs_share": 0.05, "calibration": calibration}).prepare(detector)
+    ops = [node.op_type for node in onnx.load(str(predict.model)).graph.node]
+    assert ops.count("QLinearConv") == 6 and ops.count("Conv") == 3 and ops.count("ConvTranspose") == 1
+    with pytest.raises(ValueError, match="min_macs_share"):
+        backend("onnxruntime", precision="int8", int8={"min_macs_share": 1.0, "calibration": calibration}).prepare(detector)
+
+
 def test_onnxruntime_int8_can_leave_transposed_convs_in_float(labelme_root: Path) -> None:
     detector = tiny_detector(seed=6)
     calibration = {"dataset": {"name": "labelme", "root": str(labelme_root), "split": "train"}, "images": 2}
@@ -315,20 +329,65 @@ def test_measure_speed_of_a_real_predictor_records_design_names_and_threads() ->
     assert speed["throughput_fps.b4"] > 0 and speed["threads"] == 1.0
 
 
-def test_pipeline_fps_runs_full_frames_through_every_stage() -> None:
-    detector = tiny_detector(seed=16)
-    predict = backend("onnxruntime", threads=1).prepare(detector)
-    frames = []
-    for roi in sketches(3, seed=31):
-        frame = np.full((480, 640, 3), 90, np.uint8)
-        frame[100:356, 200:456] = roi
-        frames.append(frame)
-    tracker = build_plugin("tracker", {"name": "none"})
-    result = pipeline_fps(iter(frames * 4), (200, 100, 256, 256), detector, tracker,
-                          Calibration(mm_per_px=0.78, fps=30.0), predict, warmup=2)
-    assert result["pipeline_frames"] == 10 and result["pipeline_fps"] > 0
-    assert all(result[f"pipeline_ms.{stage}"] >= 0 for stage in PIPELINE_STAGES)
-    assert result["pipeline_ms.infer"] > result["pipeline_ms.crop"]
-    with pytest.raises(ValueError, match="more than warmup"):
-        pipeline_fps(iter(frames), (200, 100, 256, 256), detector, tracker, Calibration(mm_per_px=0.78), predict,
-                     warmup=3)
+
+IMAGE_VARIANTS: tuple[tuple[str, dict[str, object]], ...] = (
+    ("pytorch", {}),
+    ("pytorch", {"channels_last": True}),
+    ("onnxruntime", {"deconv_as_conv": False}),
+    ("onnxruntime", {}),
+)
+
+
+def test_the_image_path_gives_the_points_of_preprocess_then_the_network() -> None:
+    detector = tiny_detector(seed=21)
+    crops = sketches(4, seed=37)
+    for name, options in IMAGE_VARIANTS:
+        plain = backend(name, **options)
+        reference = plain.prepare(detector)(detector.preprocess(crops))
+        image_path = plain.prepare_images(detector)
+        assert np.array_equal(image_path.preprocess(crops), crops)  # the crops go to the backend as they are
+        assert np.abs(image_path(crops) - reference).max() < 1e-3, (name, options)
+    with pytest.raises(ValueError, match="uint8 N×256×256×3"):
+        image_path(crops[:, :128])
+
+
+@pytest.mark.skipif(not SHIPPED_LIGHTPOINTNET.is_file(), reason="no trained LightPointNet weights shipped yet")
+def test_the_image_path_of_trained_lightpointnet_gives_its_points_on_real_crops(labelme_root: Path) -> None:
+    detector = build_plugin("detector", {"name": "lightpointnet"})
+    split = build_plugin("dataset", {"name": "labelme", "root": str(labelme_root), "split": "test"})
+    crops = np.stack([sample.image for sample in split])
+    for name, options in IMAGE_VARIANTS:
+        plain = backend(name, **options)
+        reference = plain.prepare(detector)(detector.preprocess(crops))
+        assert np.abs(plain.prepare_images(detector)(crops) - reference).max() < 1e-3, (name, options)
+
+
+def test_a_detector_without_a_known_normalisation_keeps_preprocess_on_the_host() -> None:
+    detector = tiny_detector(seed=22)
+    detector.normalisation = lambda: None  # its preprocess is something else
+    crops = sketches(2, seed=41)
+    for name in ("pytorch", "onnxruntime"):
+        image_path = backend(name).prepare_images(detector)
+        assert image_path.preprocess(crops).dtype == np.float32
+        assert np.abs(image_path(crops) - backend(name).prepare(detector)(detector.preprocess(crops))).max() < 1e-3
+
+
+def test_the_image_export_takes_uint8_crops_with_a_dynamic_batch(cache: Path) -> None:
+    detector = tiny_detector(seed=23)
+    path = export_onnx(ImageInput(detector.network(), *detector.normalisation()))
+    (graph_input,) = onnx.load(str(path)).graph.input
+    assert graph_input.type.tensor_type.elem_type == onnx.TensorProto.UINT8
+    assert graph_input.type.tensor_type.shape.dim[0].dim_param == "batch"
+    assert [d.dim_value for d in graph_input.type.tensor_type.shape.dim[1:]] == [256, 256, 3]
+    assert path != export_onnx(detector.network())
+
+
+def test_onnxruntime_int8_of_the_image_path_is_calibrated_on_crops(labelme_root: Path) -> None:
+    detector = tiny_detector(seed=24)
+    calibration = {"dataset": {"name": "labelme", "root": str(labelme_root), "split": "train"}, "images": 4}
+    int8 = backend("onnxruntime", precision="int8", int8={"calibration": calibration}).prepare_images(detector)
+    ops = {node.op_type for node in onnx.load(str(int8.infer.model)).graph.node}
+    assert "QuantizeLinear" in ops and "Cast" in ops
+    crops = sketches(3, seed=43)
+    error = np.abs(int8(crops) - backend("onnxruntime").prepare_images(detector)(crops))
+    assert 0 < error.max() and error.mean() < 5.0, error

@@ -29,7 +29,8 @@ def test_sequence_run_crops_tracks_and_scores(tmp_path):
         assert record["status"] == "ok"
         assert metrics["n_frames"] == 16
         for name in ("implausible_rate", "corrected_rate", "inherited_rate", "disp_rmse_mm", "disp_rmse_mm.raw",
-                     "roi_hit_rate", "bin_0_1.mean3", "pipeline_fps", "n_frames@Italy_switch"):
+                     "roi_hit_rate", "bin_0_1.mean3", "pipeline_fps", "pipeline_latency_ms", "pipeline_ms.read",
+                     "pipeline_ms.infer", "n_frames@Italy_switch"):
             assert np.isfinite(metrics[name]), name
         assert metrics["roi_hit_rate"] == 1.0  # ground-truth RoI: every point inside its box
         frames = pd.read_csv(record["artifacts"]["predictions"])

@@ -32,6 +32,7 @@ class SpeedConfig:
 
     enabled: bool = True
     warmup: int = 5
+    """Untimed calls before timing, of the speed measurement and (at batch 1) of the pipeline's predictor."""
     repeats: int = 30
     batch: int = 16
 
@@ -56,7 +57,7 @@ class RunSchema:
     force: bool = False
     """Rerun even if an ok record with the same key exists."""
     batch_size: int = 16
-    """Images per detector call."""
+    """Stills per detector call; the frames of a sequence go one at a time (batch 1), as a camera delivers them."""
     limit: int | None = None
     """Use only the first N samples of the dataset (quick looks, tests)."""
     output: OutputConfig = field(default_factory=OutputConfig)

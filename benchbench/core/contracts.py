@@ -194,6 +194,14 @@ class LearnedDetector(Detector):
         """uint8 N×H×W×3 RGB -> float32 N×3×H×W network input."""
         raise NotImplementedError
 
+    def normalisation(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Per-channel RGB (mean, std) where preprocess is exactly (images / 255 − mean) / std moved to N×3×H×W; else None.
+
+        A backend with an image path (prepare_images) folds a known normalisation into the network
+        and takes the uint8 crops; None (the default) keeps preprocess on the host.
+        """
+        return None
+
 
 # --- backend ---------------------------------------------------------------------------------
 
@@ -205,12 +213,35 @@ Predictor = Callable[[np.ndarray], np.ndarray]
 """float32 N×3×H×W network input -> float32 N×3×2 points."""
 
 
+@dataclass
+class ImagePredictor:
+    """A detector on a backend in two steps from uint8 N×H×W×3 RGB crops to N×3×2 points: `preprocess`, then `infer`."""
+
+    preprocess: Callable[[np.ndarray], np.ndarray]
+    """uint8 crops -> what `infer` takes: the network input, or the crops where the backend normalises them itself."""
+    infer: Callable[[np.ndarray], np.ndarray]
+    threads: int | None = None
+    """The backend's thread count, where it has one."""
+
+    def __call__(self, images: np.ndarray) -> np.ndarray:
+        """uint8 N×H×W×3 RGB crops -> float32 N×3×2 points."""
+        return np.asarray(self.infer(self.preprocess(images)), dtype=np.float32)
+
+
 class Backend(Plugin):
     """Runs a learned detector's network: pytorch, onnxruntime, tensorrt."""
 
     def prepare(self, detector: LearnedDetector) -> Predictor:
         """A function running the detector's network on this backend; raises BackendUnavailable."""
         raise NotImplementedError
+
+    def prepare_images(self, detector: LearnedDetector) -> ImagePredictor:
+        """The detector on this backend from uint8 crops, as the runner calls it: detector.preprocess, then prepare()'s predictor.
+
+        A backend that can take the crops itself (the detector's normalisation in its graph) overrides this.
+        """
+        predictor = self.prepare(detector)
+        return ImagePredictor(detector.preprocess, predictor, getattr(predictor, "threads", None))
 
 
 # --- tracker ---------------------------------------------------------------------------------

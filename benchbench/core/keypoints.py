@@ -52,8 +52,3 @@ def displacement_mm(keypoints: np.ndarray, mm_per_px: float) -> np.ndarray:
 def crop_offset(keypoints: np.ndarray, box_xy: tuple[float, float]) -> np.ndarray:
     """Keypoints of a full frame expressed in a crop whose top-left pixel is at `box_xy`."""
     return (as_keypoints(keypoints) - np.asarray(box_xy, dtype=np.float32)).astype(np.float32)
-
-
-def uncrop_offset(keypoints: np.ndarray, box_xy: tuple[float, float]) -> np.ndarray:
-    """Keypoints of a crop whose top-left pixel is at `box_xy` expressed in the full frame."""
-    return (as_keypoints(keypoints) + np.asarray(box_xy, dtype=np.float32)).astype(np.float32)

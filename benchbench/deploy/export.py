@@ -1,7 +1,8 @@
 """ONNX export of a learned detector's network (decode included), cached by a hash of its weights.
 
-The exported graph takes `input` (float32 N×3×H×W, as preprocess() gives it; N is dynamic) and
-returns `points` (float32 N×3×2 pixels), so ONNX Runtime and TensorRT return points as PyTorch does.
+The exported graph takes `input` (float32 N×3×H×W, as preprocess() gives it, or for an ImageInput
+network the uint8 N×H×W×3 crops; N is dynamic) and returns `points` (float32 N×3×2 pixels), so
+ONNX Runtime and TensorRT return points as PyTorch does.
 A cached file that is not a well-formed ONNX model is rebuilt.
 """
 
@@ -16,6 +17,7 @@ import torch
 from torch import nn
 
 from benchbench.core.paths import atomic_path, cache_dir
+from benchbench.deploy.image_input import ImageInput
 
 INPUT_NAME = "input"
 OUTPUT_NAME = "points"
@@ -69,13 +71,14 @@ def usable_onnx(path: Path) -> bool:
 
 
 def export_onnx(network: nn.Module, input_size: tuple[int, int] = (256, 256), opset: int = DEFAULT_OPSET) -> Path:
-    """The ONNX file of an eval-mode network taking N×3×H×W (input_size is W, H); exported once per weights hash."""
+    """The ONNX file of an eval-mode network taking N×3×H×W, or N×H×W×3 uint8 for an ImageInput (input_size is W, H);
+    exported once per weights hash."""
     target = onnx_path(network, input_size, opset)
     # a cached file that does not load (truncated, edited) is exported again, not trusted
     if usable_onnx(target):
         return target
     width, height = input_size
-    example = torch.zeros(1, 3, height, width)
+    example = ImageInput.example(input_size) if isinstance(network, ImageInput) else torch.zeros(1, 3, height, width)
     was_training = network.training
     try:
         network.eval()

@@ -45,6 +45,12 @@ class QuantSettings:
     float_output_layer: bool = True
     """Keep the last quantisable layer (the heatmap logits before the soft-argmax, or the regression
     output) in float: 8-bit logits move the soft-argmax by pixels, and the layer costs little."""
+    min_macs_share: float = 0.01
+    """Quantise only the layers with at least this share of the multiply-adds of all layers of `ops`
+    (0: every one). The many small layers of an encoder like LightPointNet's (4% of its work, none
+    over 0.5%) gain nothing from int8 once quantise/dequantise steps surround them, and bring most of
+    the rounding: int8 of all layers moves its points 0.6 px from fp32 on average, of the 1%-layers
+    (its decoder's phase convolutions, 94% of the work) 0.03 px, and runs faster."""
 
     def check(self) -> None:
         """Raise ValueError naming the bad field and the allowed values."""
@@ -52,6 +58,8 @@ class QuantSettings:
                                      ("activation", self.activation, ACTIVATIONS)):
             if value not in allowed:
                 raise ValueError(f"quantisation {name} {value!r} is not one of {', '.join(allowed)}")
+        if not 0.0 <= self.min_macs_share < 1.0:
+            raise ValueError(f"quantisation min_macs_share {self.min_macs_share!r} must lie in [0, 1)")
 
 
 @dataclass
@@ -83,8 +91,10 @@ def spread(dataset: Dataset, count: int) -> Iterator[Sample]:
             yield sample
 
 
-def calibration_data(detector: LearnedDetector, dataset: Dataset, count: int) -> CalibrationData:
-    """`count` images of a (training) dataset, preprocessed for the detector, keyed by the data's fingerprint."""
+def calibration_data(detector: LearnedDetector, dataset: Dataset, count: int,
+                     preprocess: Callable[[np.ndarray], np.ndarray]) -> CalibrationData:
+    """`count` images of a (training) dataset as the detector's uint8 crops through `preprocess` (what the
+    network to calibrate takes: detector.preprocess, or the crops themselves), keyed by the data's fingerprint."""
     if len(dataset) == 0:
         raise ValueError(f"calibration dataset {dataset.config.name!r} has no samples")
     key = json.dumps({"dataset": asdict(dataset.config), "fingerprint": dataset.fingerprint(), "count": count,
@@ -93,7 +103,7 @@ def calibration_data(detector: LearnedDetector, dataset: Dataset, count: int) ->
 
     def load() -> np.ndarray:
         images = np.stack([detector_input(detector, s) for s in spread(dataset, count)])
-        return np.ascontiguousarray(detector.preprocess(images), dtype=np.float32)
+        return np.ascontiguousarray(preprocess(images))
 
     return CalibrationData(key=key, load=load)
 
@@ -121,6 +131,29 @@ def output_layers(model: Path, ops: tuple[str, ...]) -> list[str]:
 
     nodes = [node for node in onnx.load(str(model), load_external_data=False).graph.node if node.op_type in ops]
     return [nodes[-1].name] if nodes else []
+
+
+def light_layers(model: Path, ops: tuple[str, ...], min_share: float) -> list[str]:
+    """Names of the Conv/ConvTranspose nodes among `ops` with less than `min_share` of the multiply-adds of all
+    such nodes, counted on the shapes of a shape-inferred model; nodes of unknown shape are not light."""
+    import onnx
+
+    graph = onnx.load(str(model), load_external_data=False).graph
+    shapes = {info.name: [dim.dim_value or 1 for dim in info.type.tensor_type.shape.dim]
+              for info in [*graph.value_info, *graph.input, *graph.output]}
+    weights = {init.name: list(init.dims) for init in graph.initializer}
+    weights.update({node.output[0]: list(node.attribute[0].t.dims) for node in graph.node
+                    if node.op_type == "Constant" and node.attribute and node.attribute[0].name == "value"})
+    macs: dict[str, int] = {}
+    for node in graph.node:
+        if node.op_type not in ops or node.op_type not in ("Conv", "ConvTranspose") or node.input[1] not in weights:
+            continue
+        # a Conv's work per output element, a ConvTranspose's per input element: (channels/groups)·k² each
+        elements = shapes.get(node.output[0] if node.op_type == "Conv" else node.input[0])
+        if elements is not None:
+            macs[node.name] = int(np.prod(elements[1:]) * np.prod(weights[node.input[1]][1:]))
+    total = sum(macs.values())
+    return [name for name, count in macs.items() if count < min_share * total]
 
 
 def quantized_path(model: Path, settings: QuantSettings, calibration: CalibrationData) -> Path:
@@ -161,7 +194,8 @@ def quantize_int8(model: Path, settings: QuantSettings, calibration: Calibration
                 activation_type=activation,
                 weight_type=QuantType.QInt8,
                 calibrate_method=method,
-                nodes_to_exclude=output_layers(prepared, settings.ops) if settings.float_output_layer else None,
+                nodes_to_exclude=[*(output_layers(prepared, settings.ops) if settings.float_output_layer else []),
+                                  *light_layers(prepared, settings.ops, settings.min_macs_share)],
                 extra_options=extra,
             )
     return target

@@ -114,6 +114,10 @@ class TorchPointDetector(LearnedDetector):
             raise ValueError(f"{self.config.name} takes N×{self.input_size[1]}×{self.input_size[0]}×3 images, got {images.shape}")
         return to_input(images)
 
+    def normalisation(self) -> tuple[np.ndarray, np.ndarray]:
+        """MEAN and STD: preprocess is to_input."""
+        return MEAN, STD
+
     def predict(self, images: np.ndarray) -> np.ndarray:
         """N×H×W×3 uint8 images (any size; resized to the input) -> N×3×2 points in their pixels."""
         images = np.asarray(images)

@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import itertools
-import time
 import traceback
-from contextlib import ExitStack, contextmanager
-from dataclasses import dataclass, field
+from contextlib import ExitStack
+from dataclasses import dataclass
 from functools import cached_property
 from datetime import datetime, timezone
 from pathlib import Path
@@ -21,29 +20,27 @@ from benchbench.core.config import build_plugin, check_run_config
 from benchbench.core.contracts import (
     Backend,
     BackendUnavailable,
-    Box,
-    Calibration,
     Corruption,
     Dataset,
     Detector,
+    ImagePredictor,
     LearnedDetector,
     MissingWeights,
     RoiLocator,
     Sample,
     Tracker,
-    TrackStep,
 )
-from benchbench.core.frames import frame_points, full_frame_columns, points_to_columns
-from benchbench.core.keypoints import CROP_SIZE, crop_offset
+from benchbench.core.frames import frame_points, full_frame_columns
+from benchbench.core.keypoints import CROP_SIZE
 from benchbench.core.registry import PIPELINE_AXES, find_plugin
 from benchbench.metrics.bins import nan_points, point_metrics
 from benchbench.metrics.roi import roi_hit_rate
 from benchbench.metrics.sequence import sequence_metrics
 from benchbench.metrics.stills import stills_metrics
 from benchbench.nn.complexity import detector_complexity
-from benchbench.plots.video import write_tracked_video
-from benchbench.run.contracts_check import check_corrupted, check_step, checked_points
+from benchbench.run.contracts_check import check_corrupted
 from benchbench.run.locks import KeyBusy, key_lock
+from benchbench.run.pipeline import Loop, WorldTime
 from benchbench.run.records import environment, find_ok_record, run_key, store_record
 from benchbench.run.speed import measure_speed
 
@@ -144,221 +141,51 @@ def evaluate(stages: Stages, cfg: DictConfig, run_dir: Path) -> tuple[dict[str, 
         train_cfg = OmegaConf.merge(cfg.dataset, {"split": fit_split})
         stages.detector.fit(list(build_plugin("dataset", train_cfg)))
     loop = Loop(
-        stages=stages,
+        roi=stages.roi,
+        detector=stages.detector,
+        tracker=stages.tracker,
         predict=make_predict(stages.detector, stages.backend),
-        detector_size=stages.detector.input_size,
         batch_size=cfg.batch_size,
+        names=stages.names,
         video_dir=run_dir / "videos" if cfg.output.video else None,
     )
+    loop.warm_up(cfg.speed.warmup)
     samples = itertools.islice(iter(stages.dataset), cfg.limit) if cfg.limit else iter(stages.dataset)
     total = min(len(stages.dataset), cfg.limit) if cfg.limit else len(stages.dataset)
-    rows: list[dict[str, Any]] = []
-    corrupted = corrupt_all(samples, stages, cfg.corruption.severity, cfg.seed, loop.clock)
+    world = WorldTime()
+    corrupted = corrupt_all(samples, stages, cfg.corruption.severity, cfg.seed, world)
     with tqdm(total=total, desc="frames", unit="frame", leave=False) as bar:
-        for sequence, group in group_by_sequence(corrupted):
-            rows.extend(loop.run_group(sequence, group))
-            bar.update(len(rows) - bar.n)
+        rows = loop.run(corrupted, world, progress=bar.update)
     if not rows:
         raise ValueError(f"dataset {stages.dataset.config.name!r} yielded no samples")
     frames = pd.DataFrame(rows)
     frames = pd.concat([frames] + [full_frame_columns(frames, p) for p in ("gt", "raw", "pred")], axis=1)
     metrics = frame_metrics(frames)
     metrics.update(detector_complexity(stages.detector))
-    seconds = loop.clock.seconds
-    metrics["pipeline_fps"] = len(frames) / seconds if seconds > 0 else float("nan")
+    metrics.update(loop.clock.figures())
     if cfg.speed.enabled:
         metrics.update(measure_detector_speed(stages.detector, loop.predict, cfg))
-    timings = {"pipeline_s": seconds, "frames": float(len(frames))}
+    timings = {"pipeline_s": loop.clock.pipeline_s, "frames": float(len(frames))}
     return metrics, timings, frames
 
 
-def make_predict(detector: Detector, backend: Backend) -> Callable[[np.ndarray], np.ndarray]:
-    """uint8 N×H×W×3 images -> N×3×2 points, through the backend for learned detectors."""
+def make_predict(detector: Detector, backend: Backend) -> ImagePredictor:
+    """uint8 N×H×W×3 crops -> N×3×2 points: through the backend's image path for learned detectors."""
     if not isinstance(detector, LearnedDetector):
-        return detector.predict
-    predictor = backend.prepare(detector)
-
-    def predict(images: np.ndarray) -> np.ndarray:
-        return np.asarray(predictor(detector.preprocess(images)), dtype=np.float32)
-
-    # measure_speed records the backend's thread count from this attribute
-    predict.threads = getattr(predictor, "threads", None)  # type: ignore[attr-defined]
-    return predict
+        return ImagePredictor(np.asarray, detector.predict)
+    return backend.prepare_images(detector)
 
 
-def corrupt_all(
-    samples: Iterable[Sample], stages: Stages, severity: int, seed: int, clock: PipelineClock
-) -> Iterator[Sample]:
-    """Each sample with the run's corruption applied (checked against its contract), its rng derived from the run seed and its index."""
+def corrupt_all(samples: Iterable[Sample], stages: Stages, severity: int, seed: int, world: WorldTime) -> Iterator[Sample]:
+    """Each sample with the run's corruption applied (checked against its contract), its rng derived from the run seed
+    and its index; the time it takes counts as the world's."""
     for index, sample in enumerate(samples):
         rng = np.random.default_rng([seed, index])
-        with clock.excluded():
+        with world.counting():
             result = stages.corruption(sample.image, severity, rng, sample.keypoints)
             check_corrupted(sample.image, sample.keypoints, result, f"{stages.names['corruption']} on {sample.meta.source}")
         image, keypoints = result
         yield Sample(image=image, keypoints=keypoints, meta=sample.meta)
-
-
-def group_by_sequence(samples: Iterable[Sample]) -> Iterator[tuple[str | None, Iterator[Sample]]]:
-    """Consecutive frames of one sequence as one group (its name, its frames); runs of stills as group None."""
-    for name, group in itertools.groupby(samples, key=lambda s: s.meta.sequence):
-        yield name, group
-
-
-class PipelineClock:
-    """Adds up the time spent in the pipeline proper (reading, cropping, detecting, tracking).
-
-    Re-entrant: only the outermost `with clock:` counts; work inside `clock.excluded()` (the
-    corruptions, which stand for the world rather than the pipeline) is taken out again.
-    """
-
-    def __init__(self) -> None:
-        self.seconds = 0.0
-        self._depth = 0
-        self._start = 0.0
-
-    def __enter__(self) -> "PipelineClock":
-        if self._depth == 0:
-            self._start = time.perf_counter()
-        self._depth += 1
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self._depth -= 1
-        if self._depth == 0:
-            self.seconds += time.perf_counter() - self._start
-
-    @contextmanager
-    def excluded(self) -> Iterator[None]:
-        """Time spent in this block does not count, even inside a counted block."""
-        start = time.perf_counter()
-        try:
-            yield
-        finally:
-            if self._depth > 0:
-                self.seconds -= time.perf_counter() - start
-
-
-@dataclass
-class Loop:
-    """The per-frame loop of a run: RoI crop, detection in batches, tracking, timing, optional video."""
-
-    stages: Stages
-    predict: Callable[[np.ndarray], np.ndarray]
-    detector_size: tuple[int, int] | None
-    batch_size: int
-    video_dir: Path | None = None
-    clock: PipelineClock = field(default_factory=PipelineClock)
-
-    def run_group(self, sequence: str | None, group: Iterable[Sample]) -> list[dict[str, Any]]:
-        """Detect and track one sequence, or a run of stills (each on its own, detected in batches)."""
-        return self.run_sequence(group) if sequence is not None else self.run_stills(group)
-
-    def needs_crop(self, sample: Sample) -> bool:
-        """Whether a sample is a full frame the RoI stage must crop to the detector's input size."""
-        return self.detector_size is not None and sample.image.shape[:2] != tuple(self.detector_size)[::-1]
-
-    def crop(self, sample: Sample, needs_crop: bool) -> tuple[Sample, Box | None]:
-        """The RoI crop of a sample and its box, or the sample itself where it needs none."""
-        return crop_sample(sample, self.stages.roi) if needs_crop else (sample, None)
-
-    def detect_and_track(self, pairs: list[tuple[Sample, Box | None]], reset_each: bool) -> list[dict[str, Any]]:
-        """Rows of one batch of (crop, box): the detector on all crops at once, then the tracker frame by frame."""
-        crops = [c for c, _ in pairs]
-        stages = self.stages
-        raw = checked_points(self.predict(np.stack([c.image for c in crops])), len(crops), stages.names["detector"])
-        rows = []
-        for (crop, box), points in zip(pairs, raw):
-            if reset_each:
-                stages.tracker.reset(Calibration(mm_per_px=crop.meta.mm_per_px, fps=crop.meta.fps or 30.0))
-            step = check_step(stages.tracker.update(points, crop.meta.time_s), f"{stages.names['tracker']} on {crop.meta.source}")
-            rows.append(frame_row(crop, box, points, step))
-        return rows
-
-    def run_stills(self, stills: Iterable[Sample]) -> list[dict[str, Any]]:
-        """Stills in batches; RoI calibration and tracker reset before each one, as each stands alone."""
-        stages = self.stages
-        rows: list[dict[str, Any]] = []
-        stream = iter(stills)
-        while True:
-            with self.clock:
-                batch = list(itertools.islice(stream, self.batch_size))
-                if not batch:
-                    return rows
-                pairs = []
-                for sample in batch:
-                    needs_crop = self.needs_crop(sample)
-                    if needs_crop:
-                        stages.roi.calibrate([sample])
-                    pairs.append(self.crop(sample, needs_crop))
-                rows.extend(self.detect_and_track(pairs, reset_each=True))
-
-    def run_sequence(self, frames: Iterable[Sample]) -> list[dict[str, Any]]:
-        """Calibrate the RoI and the detector and reset the tracker on a sequence's first frames, then detect and track it."""
-        stages = self.stages
-        frames = iter(frames)
-        with self.clock:
-            head = list(itertools.islice(frames, max(1, int(stages.roi.config.calibration_frames))))
-            first = head[0]
-            stages.tracker.reset(Calibration(mm_per_px=first.meta.mm_per_px, fps=first.meta.fps or 30.0))
-            needs_crop = self.needs_crop(first)
-            if needs_crop:
-                stages.roi.calibrate(head)
-            head_crops = [self.crop(s, needs_crop) for s in head]
-            stages.detector.begin_sequence([c for c, _ in head_crops])
-        rows: list[dict[str, Any]] = []
-        kept: list[np.ndarray] = []
-        stream = itertools.chain(head_crops, (self.crop(s, needs_crop) for s in frames))
-        while True:
-            with self.clock:
-                batch = list(itertools.islice(stream, self.batch_size))
-                if not batch:
-                    break
-                rows.extend(self.detect_and_track(batch, reset_each=False))
-            if self.video_dir is not None:
-                kept.extend(c.image for c, _ in batch)
-        if self.video_dir is not None:
-            self.write_video(first, kept, pd.DataFrame(rows))
-        return rows
-
-    def write_video(self, first: Sample, images: list[np.ndarray], rows: pd.DataFrame) -> Path:
-        """The RoI video of one sequence with its tracked points drawn (like Fig. 12 of the paper)."""
-        assert self.video_dir is not None
-        path = self.video_dir / f"{first.meta.sequence}.mp4"
-        return write_tracked_video(images, frame_points(rows, "pred"), rows["verdict"].tolist(), path,
-                                   fps=first.meta.fps or 30.0, mm_per_px=first.meta.mm_per_px)
-
-
-def crop_sample(sample: Sample, roi: RoiLocator) -> tuple[Sample, Box]:
-    """The RoI crop of a full-frame sample, its keypoints in crop pixels, and the box used."""
-    x, y, w, h = (int(v) for v in roi.box(sample))
-    height, width = sample.image.shape[:2]
-    if x < 0 or y < 0 or x + w > width or y + h > height:
-        raise ValueError(f"RoI box {(x, y, w, h)} of {sample.meta.source} lies outside the {width}×{height} frame")
-    keypoints = None if sample.keypoints is None else crop_offset(sample.keypoints, (x, y))
-    return Sample(image=np.ascontiguousarray(sample.image[y : y + h, x : x + w]), keypoints=keypoints, meta=sample.meta), (x, y, w, h)
-
-
-def frame_row(sample: Sample, box: Box | None, raw: np.ndarray, step: TrackStep) -> dict[str, Any]:
-    """One row of the predictions table."""
-    meta = sample.meta
-    row: dict[str, Any] = {
-        "source": meta.source,
-        "sequence": meta.sequence or "",
-        "frame": meta.frame,
-        "time_s": meta.time_s,
-        "fps": meta.fps if meta.fps is not None else float("nan"),
-        "mm_per_px": meta.mm_per_px,
-        "corner_case": meta.corner_case or "",
-        "group": meta.group or "",
-    }
-    row.update(zip(("roi_x", "roi_y", "roi_w", "roi_h"), box or (0, 0, 0, 0)))
-    row.update(points_to_columns("gt", sample.keypoints))
-    row.update(points_to_columns("raw", raw))
-    row.update(points_to_columns("pred", step.points))
-    row["verdict"] = step.verdict
-    row["fired_rules"] = ";".join(step.fired_rules)
-    return row
 
 
 def frame_metrics(frames: pd.DataFrame) -> dict[str, float]:

@@ -1,21 +1,17 @@
-"""Speed of a detector: latency at batch 1, throughput at batch B, and the end-to-end pipeline rate.
+"""Speed of a detector: latency at batch 1 and throughput at batch B.
 
 Timings use time.perf_counter after warm-up calls. Metric names: latency_ms.p50,
-latency_ms.p95, throughput_fps.b16, pipeline_fps (and threads, the backend's thread count).
+latency_ms.p95, throughput_fps.b16 (and threads, the backend's thread count). The end-to-end
+rate, pipeline_fps, is the pipeline's own figure (benchbench.run.pipeline).
 """
 
 from __future__ import annotations
 
 import math
 import time
-from typing import Callable, Iterable
+from typing import Callable
 
 import numpy as np
-
-from benchbench.core.contracts import Box, Calibration, Detector, LearnedDetector, Predictor, Tracker
-from benchbench.core.keypoints import uncrop_offset
-
-PIPELINE_STAGES: tuple[str, ...] = ("read", "crop", "preprocess", "infer", "track")
 
 
 def tile_batch(example: np.ndarray, batch: int) -> np.ndarray:
@@ -60,58 +56,4 @@ def measure_speed(
     known = threads if threads is not None else getattr(predict, "threads", None)
     if known is not None:
         result["threads"] = float(known)
-    return result
-
-
-def pipeline_fps(
-    frames: Iterable[np.ndarray],
-    box: Box,
-    detector: Detector,
-    tracker: Tracker,
-    calibration: Calibration,
-    predictor: Predictor | None = None,
-    warmup: int = 5,
-) -> dict[str, float]:
-    """End-to-end frames per second (read frame, crop, preprocess, infer + decode, track) and each stage's median ms.
-
-    `frames` yields full frames (H×W×3 uint8 RGB); reading one is timed as the read stage, so a
-    video reader counts its decoding. Learned detectors run `predictor` on `detector.preprocess`;
-    other detectors (or predictor None) run `detector.predict`, timed as infer. The first `warmup`
-    frames go through the pipeline untimed.
-    """
-    x, y, w, h = (int(v) for v in box)
-    learned = predictor is not None and isinstance(detector, LearnedDetector)
-    tracker.reset(calibration)
-    stages: dict[str, list[float]] = {stage: [] for stage in PIPELINE_STAGES}
-    source = iter(frames)
-    index = 0
-    while True:
-        t_start = time.perf_counter()
-        frame = next(source, None)
-        if frame is None:
-            break
-        t_read = time.perf_counter()
-        crop = np.ascontiguousarray(frame[y : y + h, x : x + w])[None]
-        t_crop = time.perf_counter()
-        if learned:
-            inputs = detector.preprocess(crop)
-            t_pre = time.perf_counter()
-            points = predictor(inputs)[0]
-        else:
-            t_pre = t_crop
-            points = detector.predict(crop)[0]
-        t_infer = time.perf_counter()
-        tracker.update(uncrop_offset(points, (x, y)), index / calibration.fps)
-        t_end = time.perf_counter()
-        if index >= warmup:
-            for stage, seconds in zip(PIPELINE_STAGES, (t_read - t_start, t_crop - t_read, t_pre - t_crop,
-                                                        t_infer - t_pre, t_end - t_infer)):
-                stages[stage].append(seconds)
-        index += 1
-    timed = len(stages["read"])
-    if timed == 0:
-        raise ValueError(f"pipeline_fps needs more than warmup={warmup} frames, got {index}")
-    total = sum(sum(values) for values in stages.values())
-    result = {"pipeline_fps": timed / total, "pipeline_frames": float(timed)}
-    result.update({f"pipeline_ms.{stage}": float(np.median(values) * 1000.0) for stage, values in stages.items()})
     return result

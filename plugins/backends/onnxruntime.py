@@ -1,18 +1,26 @@
-"""`backend=onnxruntime`: the exported network (decode included) in an ONNX Runtime CPU session; fp32 or int8."""
+"""`backend=onnxruntime`: the exported network (decode included) in an ONNX Runtime CPU session; fp32 or int8.
+
+The runner's image path (prepare_images) exports the network behind an ImageInput, so that the
+session takes the uint8 crops and normalises them in the graph.
+"""
 
 from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
+from torch import nn
 
 from benchbench.core.config import build_plugin
-from benchbench.core.contracts import Backend, BackendUnavailable, Dataset, LearnedDetector, PluginConfig, Predictor
+from benchbench.core.contracts import (Backend, BackendUnavailable, Dataset, ImagePredictor, LearnedDetector, PluginConfig,
+                                       Predictor)
 from benchbench.deploy.deconv import rewrite_transposed_convs
 from benchbench.deploy.export import DEFAULT_OPSET, INPUT_NAME, export_onnx
+from benchbench.deploy.image_input import ImageInput, image_batch
 from benchbench.deploy.quantize import CalibrationData, QuantSettings, calibration_data, quantize_int8
 
 PRECISIONS: tuple[str, ...] = ("fp32", "int8")
@@ -43,20 +51,25 @@ class Int8Config:
     """Calibration method: minmax, entropy or percentile."""
     float_output_layer: bool = True
     """Keep the layer that produces the heatmaps (or coordinates) in float."""
+    min_macs_share: float = 0.01
+    """Quantise only the layers with at least this share of the network's multiply-adds (0: all of `ops`):
+    LightPointNet's decoder in int8, its small encoder layers in float, for points within 0.03 px of fp32."""
     calibration: CalibrationConfig = field(default_factory=CalibrationConfig)
 
 
 class OrtPredictor:
-    """float32 N×3×H×W -> float32 N×3×2 points through one ONNX Runtime session."""
+    """The graph's input (float32 N×3×H×W, or uint8 N×H×W×3 crops for an ImageInput export) -> float32 N×3×2 points
+    through one ONNX Runtime session."""
 
     def __init__(self, session: Any, threads: int, model: Path) -> None:
         self.session = session
         self.threads = threads
         self.model = model
         self.providers = tuple(session.get_providers())
+        self.dtype = np.uint8 if session.get_inputs()[0].type == "tensor(uint8)" else np.float32
 
     def __call__(self, inputs: np.ndarray) -> np.ndarray:
-        batch = np.ascontiguousarray(inputs, dtype=np.float32)
+        batch = np.ascontiguousarray(inputs, dtype=self.dtype)
         return self.session.run(None, {INPUT_NAME: batch})[0]
 
 
@@ -97,19 +110,22 @@ def create_session(model: Path, options: Any, providers: Sequence[Any]) -> Any:
     return ort.InferenceSession(str(model), options, providers=list(providers))
 
 
-def int8_model(detector: LearnedDetector, model: Path, int8: Int8Config, activation: str, symmetric: bool) -> Path:
-    """The int8 version of an exported model, calibrated on the configured training images."""
+def int8_model(detector: LearnedDetector, model: Path, int8: Int8Config, activation: str, symmetric: bool,
+               preprocess: Callable[[np.ndarray], np.ndarray]) -> Path:
+    """The int8 version of an exported model, calibrated on the configured training images through `preprocess`
+    (the crops to what the model takes)."""
     settings = QuantSettings(format=int8.format, per_channel=int8.per_channel, ops=tuple(int8.ops),
                              method=int8.method, activation=activation, symmetric=symmetric,
-                             float_output_layer=int8.float_output_layer)
-    return quantize_int8(model, settings, calibration_for(detector, int8.calibration))
+                             float_output_layer=int8.float_output_layer, min_macs_share=int8.min_macs_share)
+    return quantize_int8(model, settings, calibration_for(detector, int8.calibration, preprocess))
 
 
-def calibration_for(detector: LearnedDetector, config: CalibrationConfig) -> CalibrationData:
+def calibration_for(detector: LearnedDetector, config: CalibrationConfig,
+                    preprocess: Callable[[np.ndarray], np.ndarray]) -> CalibrationData:
     """Calibration inputs from the configured dataset (built like a run's dataset)."""
     dataset = build_plugin("dataset", dict(config.dataset))
     assert isinstance(dataset, Dataset)
-    return calibration_data(detector, dataset, config.images)
+    return calibration_data(detector, dataset, config.images, preprocess)
 
 
 class OnnxRuntimeBackend(Backend):
@@ -136,15 +152,31 @@ class OnnxRuntimeBackend(Backend):
 
     def prepare(self, detector: LearnedDetector) -> Predictor:
         """An ONNX Runtime CPU session of the detector's exported (and for int8, quantised) network."""
+        return self.session(detector, self.network(detector), detector.preprocess)
+
+    def prepare_images(self, detector: LearnedDetector) -> ImagePredictor:
+        """A session taking the uint8 crops, the detector's normalisation the graph's first ops (where it has one)."""
+        normalisation = detector.normalisation()
+        if normalisation is None:
+            return super().prepare_images(detector)
+        crops = partial(image_batch, size=tuple(detector.input_size))
+        predictor = self.session(detector, ImageInput(self.network(detector), *normalisation), crops)
+        return ImagePredictor(crops, predictor, predictor.threads)
+
+    def network(self, detector: LearnedDetector) -> nn.Module:
+        """The detector's network as this backend exports it: transposed convs rewritten where deconv_as_conv."""
+        network = detector.network()
+        return rewrite_transposed_convs(network) if self.config.deconv_as_conv else network
+
+    def session(self, detector: LearnedDetector, network: nn.Module,
+                preprocess: Callable[[np.ndarray], np.ndarray]) -> OrtPredictor:
+        """A session of `network` exported, and for int8 quantised on calibration crops through `preprocess`."""
         config = self.config
         if config.precision not in PRECISIONS:
             raise ValueError(f"onnxruntime precision {config.precision!r} is not one of {', '.join(PRECISIONS)}")
-        network = detector.network()
-        if config.deconv_as_conv:
-            network = rewrite_transposed_convs(network)
         model = export_onnx(network, tuple(detector.input_size), config.opset)
         if config.precision == "int8":
-            model = int8_model(detector, model, config.int8, activation="uint8", symmetric=False)
+            model = int8_model(detector, model, config.int8, activation="uint8", symmetric=False, preprocess=preprocess)
         threads = resolved_threads(config.threads)
         options = session_options(threads, config.execution_mode, config.graph_optimization, config.spinning)
         return OrtPredictor(create_session(model, options, ["CPUExecutionProvider"]), threads, model)

@@ -73,7 +73,8 @@ class TensorRTBackend(Backend):
                                      + "; ".join(reasons))
         model = export_onnx(detector.network(), tuple(detector.input_size), config.opset)
         if config.precision == "int8":
-            model = int8_model(detector, model, config.int8, activation="int8", symmetric=True)
+            model = int8_model(detector, model, config.int8, activation="int8", symmetric=True,
+                               preprocess=detector.preprocess)
         engines = cache_dir() / "tensorrt"
         engines.mkdir(parents=True, exist_ok=True)
         provider_options: dict[str, Any] = {

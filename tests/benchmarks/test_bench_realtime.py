@@ -1,19 +1,24 @@
 """Real time on this machine's CPU cores: LightPointNet per backend at batch 1, and end to end, in one run.
 
-The bars of issue 8, checked as ratios of figures measured here and printed:
-- end to end (read frame, crop, preprocess, infer + decode, track) on the best backend at least
-  2× the camera's 30 fps, i.e. 60 FPS;
-- ONNX Runtime fp32 at least 1.3× PyTorch eager fp32 (batch-1 latency, fastest of 40 rounds each:
-  load from elsewhere on a shared machine only ever adds time, so the fastest round is the least
-  disturbed measure of what a backend costs; the medians are printed beside it).
-Frames come from a simulated camera: 1920×1080 frames held as raw I420 buffers (what a machine
-vision camera delivers), converted to RGB on read, so reading costs what a camera read costs
-and no video decoding (10–20 ms per 1080p frame here) hides the detector's speed.
+Printed, as ratios of figures measured here:
+- end to end (read frame, crop the RoI, preprocess, infer + decode, track) on the best backend through
+  the runner's own pipeline (benchbench.run.pipeline.Loop, two-stage as a run goes, and one-stage),
+  against the camera's 30 fps (the bar of issue 19: 100 FPS) and against the same run's PyTorch eager
+  fp32 end to end, with the latency of one frame (from the start of its read to its tracked point)
+  beside each rate, since reading frame t+1 while frame t is inferred lengthens the one as it may
+  raise the other;
+- ONNX Runtime fp32 at least 1.3× PyTorch eager fp32 (the bar of issue 8; batch-1 latency).
+Load from elsewhere on a shared machine only ever adds time, so the fastest round is the least
+disturbed measure of what a backend costs: it picks the best backend (fastest of 40 batch-1 rounds,
+the medians printed beside) and gives each end-to-end figure (fastest of 3 runs of 120 frames).
+Every backend runs its image path, as the runner does: uint8 crops in, the normalisation in its graph.
+Frames come from a simulated camera: 1920×1080 frames held as raw I420 buffers (what a machine vision
+camera delivers), of which the pipeline converts only the RoI to RGB, so reading costs what a camera
+read costs and no video decoding (10–20 ms per 1080p frame here) hides the detector's speed.
 """
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 from typing import Iterator
 
@@ -22,12 +27,14 @@ import numpy as np
 import pytest
 
 from benchbench.core.config import build_plugin
-from benchbench.core.contracts import Calibration, Predictor
-from benchbench.run.speed import pipeline_fps
+from benchbench.core.contracts import ImagePredictor, LearnedDetector, Sample, SampleMeta
+from benchbench.data.camera import I420Frame
+from benchbench.run.pipeline import Loop
 
 from support.tiny_detectors import lightpointnet_detector, sketches  # noqa: E402
 
 CAMERA_FPS = 30.0
+BAR_FPS = 100.0
 FRAME_SIZE = (1920, 1080)
 BOX = (832, 412, 256, 256)
 PIPELINE_FRAMES = 120
@@ -43,9 +50,13 @@ BACKENDS: dict[str, dict[str, object]] = {
 thread counts as the machine has cores (2)."""
 
 MEDIAN_S: dict[str, float] = {}
-"""Median seconds per call of each benchmark of this run, for the ratios at the end."""
+"""Median seconds per call of each latency benchmark of this run, for the ratios at the end."""
 FASTEST_S: dict[str, float] = {}
 """Fastest round's seconds per call of each latency benchmark of this run."""
+END_TO_END: dict[str, dict[str, float]] = {}
+"""The pipeline's figures of each end-to-end measurement of this run, by backend and pipeline."""
+BEST: list[str] = []
+"""The backend of the fastest batch-1 latency of this run."""
 
 
 @pytest.fixture(scope="module")
@@ -59,19 +70,19 @@ def detector(tmp_path_factory: pytest.TempPathFactory):
 
 
 @pytest.fixture(scope="module")
-def predictors(detector, labelme_root: Path) -> dict[str, Predictor]:
-    """Every backend variant prepared once (int8 calibrated on the LabelMe training images)."""
+def predictors(detector, labelme_root: Path) -> dict[str, ImagePredictor]:
+    """Every backend variant's image path prepared once (int8 calibrated on the LabelMe training images)."""
     calibration = {"dataset": {"name": "labelme", "root": str(labelme_root), "split": "train"}, "images": 4}
     built = {}
     for label, options in BACKENDS.items():
         if options.get("precision") == "int8":
             options = {**options, "int8": {"calibration": calibration}}
-        built[label] = build_plugin("backend", options).prepare(detector)
+        built[label] = build_plugin("backend", options).prepare_images(detector)
     return built
 
 
 class Camera:
-    """1080p frames with the RoI drawn at BOX, kept as raw I420 buffers; read() converts one to RGB."""
+    """1080p frames with the RoI drawn at BOX, kept as raw I420 buffers, delivered as one sequence at 30 fps."""
 
     def __init__(self, count: int = 8, seed: int = 0) -> None:
         rng = np.random.default_rng(seed)
@@ -84,17 +95,33 @@ class Camera:
             background[y : y + h, x : x + w] = roi
             self.buffers.append(cv2.cvtColor(background, cv2.COLOR_RGB2YUV_I420))
 
-    def frames(self, count: int) -> Iterator[np.ndarray]:
-        """`count` frames, read as RGB one at a time."""
+    def samples(self, count: int) -> Iterator[Sample]:
+        """`count` frames as they arrive, the RoI box in their meta (as a calibrated camera's sequence gives it)."""
         for index in range(count):
-            yield cv2.cvtColor(self.buffers[index % len(self.buffers)], cv2.COLOR_YUV2RGB_I420)
+            meta = SampleMeta(source=f"camera:{index}", mm_per_px=0.78, sequence="camera", frame=index,
+                              time_s=index / CAMERA_FPS, fps=CAMERA_FPS, roi_box=BOX)
+            yield Sample(image=I420Frame(self.buffers[index % len(self.buffers)]), keypoints=None, meta=meta)
+
+
+def end_to_end(detector: LearnedDetector, predict: ImagePredictor, camera: Camera, threaded: bool) -> dict[str, float]:
+    """The pipeline's figures for PIPELINE_FRAMES camera frames (ground-truth RoI, rule engine), as a run measures them."""
+    loop = Loop(roi=build_plugin("roi", {"name": "ground_truth"}), detector=detector,
+                tracker=build_plugin("tracker", {"name": "rule_engine"}), predict=predict, threaded=threaded)
+    loop.warm_up(5)
+    loop.run(camera.samples(PIPELINE_FRAMES))
+    return loop.clock.figures()
+
+
+def fastest_run(runs: list[dict[str, float]]) -> dict[str, float]:
+    """The run of the highest pipeline_fps among a few: load from elsewhere only ever slows a run down."""
+    return max(runs, key=lambda figures: figures["pipeline_fps"])
 
 
 @pytest.mark.parametrize("label", list(BACKENDS))
 def test_lightpointnet_latency_batch1(benchmark, label: str, detector, predictors) -> None:
     predict = predictors[label]
-    inputs = detector.preprocess(sketches(1, seed=3))
-    benchmark.pedantic(predict, args=(inputs,), rounds=40, iterations=1, warmup_rounds=5)
+    crops = sketches(1, seed=3)
+    benchmark.pedantic(predict, args=(crops,), rounds=40, iterations=1, warmup_rounds=5)
     if benchmark.stats is None:
         pytest.skip("benchmarks are disabled")
     MEDIAN_S[label] = benchmark.stats.stats.median
@@ -104,43 +131,46 @@ def test_lightpointnet_latency_batch1(benchmark, label: str, detector, predictor
 
 
 def test_lightpointnet_end_to_end_on_the_best_backend(benchmark, detector, predictors) -> None:
-    measured = {label: MEDIAN_S[label] for label in BACKENDS if label in MEDIAN_S}
-    if not measured:
+    measured = {label: FASTEST_S[label] for label in BACKENDS if label in FASTEST_S}
+    if not measured or "pytorch fp32" not in measured:
         pytest.skip("run with the latency benchmarks, which pick the best backend")
     best = min(measured, key=measured.get)
     camera = Camera()
-    tracker = build_plugin("tracker", {"name": "rule_engine"})
-    calibration = Calibration(mm_per_px=0.78, fps=CAMERA_FPS)
-    stages: dict[str, float] = {}
-
-    def run() -> None:
-        stages.update(pipeline_fps(camera.frames(PIPELINE_FRAMES), BOX, detector, tracker, calibration,
-                                   predictors[best], warmup=5))
-
-    benchmark.pedantic(run, rounds=3, iterations=1, warmup_rounds=0)
+    runs: list[dict[str, float]] = []
+    benchmark.pedantic(lambda: runs.append(end_to_end(detector, predictors[best], camera, threaded=True)),
+                       rounds=3, iterations=1, warmup_rounds=0)
     if benchmark.stats is None:
         pytest.skip("benchmarks are disabled")
-    MEDIAN_S["pipeline"] = benchmark.stats.stats.median / PIPELINE_FRAMES
-    MEDIAN_S["pipeline best"] = 1.0 / stages["pipeline_fps"]
-    breakdown = ", ".join(f"{k.split('.')[1]} {v:.2f}" for k, v in stages.items() if k.startswith("pipeline_ms."))
-    print(f"\nLightPointNet end to end on {best}: {PIPELINE_FRAMES / benchmark.stats.stats.median:.1f} FPS "
-          f"(pipeline_fps {stages['pipeline_fps']:.1f}); median ms per stage: {breakdown}")
-    MEDIAN_S["best backend: " + best] = measured[best]
+    BEST.append(best)
+    END_TO_END[f"{best}, two-stage"] = fastest_run(runs)
+    END_TO_END[f"{best}, one-stage"] = fastest_run([end_to_end(detector, predictors[best], camera, False) for _ in range(3)])
+    END_TO_END["pytorch fp32, two-stage"] = fastest_run(
+        [end_to_end(detector, predictors["pytorch fp32"], camera, True) for _ in range(3)])
+    for label, figures in END_TO_END.items():
+        breakdown = ", ".join(f"{key.split('.')[1]} {value:.2f}" for key, value in figures.items()
+                              if key.startswith("pipeline_ms."))
+        print(f"\nLightPointNet end to end on {label}: {figures['pipeline_fps']:.1f} FPS, latency "
+              f"{figures['pipeline_latency_ms']:.1f} ms; mean ms per frame: {breakdown}")
 
 
 def test_real_time_ratios() -> None:
-    needed = ("pytorch fp32", "onnxruntime fp32", "pipeline")
-    if any(label not in MEDIAN_S for label in needed):
+    needed = ("pytorch fp32", "onnxruntime fp32")
+    if any(label not in MEDIAN_S for label in needed) or not BEST:
         pytest.skip("run the whole file: the ratios compare benchmarks of one run")
-    end_to_end_fps = 1.0 / MEDIAN_S["pipeline"]
     ort_speedup = FASTEST_S["pytorch fp32"] / FASTEST_S["onnxruntime fp32"]
-    lines = [f"  {label:32s} {seconds * 1000:7.2f} ms  {1 / seconds:7.1f} FPS"
-             + (f"  (fastest {FASTEST_S[label] * 1000:6.2f} ms)" if label in FASTEST_S else "")
+    lines = [f"  {label:32s} {seconds * 1000:7.2f} ms  {1 / seconds:7.1f} FPS  (fastest {FASTEST_S[label] * 1000:6.2f} ms)"
              for label, seconds in MEDIAN_S.items()]
-    print("\nLightPointNet on this CPU (one run, medians):\n" + "\n".join(lines))
-    print(f"  end to end / camera rate: {end_to_end_fps / CAMERA_FPS:.2f} (bar 2.0, i.e. 60 FPS)")
+    lines += [f"  end to end, {label:30s} {figures['pipeline_fps']:7.1f} FPS  latency {figures['pipeline_latency_ms']:6.1f} ms"
+              for label, figures in END_TO_END.items()]
+    print("\nLightPointNet on this CPU (one run; batch 1: medians, end to end: fastest of 3 runs):\n" + "\n".join(lines))
+    best = f"{BEST[0]}, two-stage"
+    fps = END_TO_END[best]["pipeline_fps"]
+    print(f"  end to end on {best} / camera rate: {fps / CAMERA_FPS:.2f} (bar {BAR_FPS / CAMERA_FPS:.2f}, "
+          f"i.e. {BAR_FPS:.0f} FPS)")
+    print(f"  end to end on {best} / PyTorch eager fp32 end to end: "
+          f"{fps / END_TO_END['pytorch fp32, two-stage']['pipeline_fps']:.2f}")
     print(f"  onnxruntime fp32 / pytorch eager fp32 speed, fastest rounds: {ort_speedup:.2f} (bar 1.3; "
           f"medians {MEDIAN_S['pytorch fp32'] / MEDIAN_S['onnxruntime fp32']:.2f})")
-    # The end-to-end rate is reported, not asserted: against the fixed camera rate it would be a timed
-    # assertion that any busy machine fails. The backend ratio is measured within one run.
+    # The end-to-end rates are reported, not asserted: against the fixed camera rate they would be timed
+    # assertions that any busy machine fails. The backend ratio is measured within one run.
     assert ort_speedup >= 1.3

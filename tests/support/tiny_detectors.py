@@ -17,7 +17,7 @@ from torch import nn
 from benchbench.nn.checkpoints import CheckpointMeta, save_checkpoint
 from benchbench.core.contracts import LearnedDetector, PluginConfig
 from benchbench.nn.decode import IntegralDecoder
-from benchbench.nn.detector import to_input
+from benchbench.nn.detector import MEAN, STD, to_input
 from benchbench.plots.scene_sketch import sketch_wheel_rail
 
 
@@ -92,6 +92,9 @@ class TinyDetector(LearnedDetector):
 
     def preprocess(self, images: np.ndarray) -> np.ndarray:
         return to_input(images)
+
+    def normalisation(self) -> tuple[np.ndarray, np.ndarray]:
+        return MEAN, STD
 
 
 def tiny_detector(seed: int = 0) -> TinyDetector:
