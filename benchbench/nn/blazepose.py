@@ -15,6 +15,7 @@ from torch import nn
 
 from benchbench.core.keypoints import CROP_SIZE
 from benchbench.nn.layers import conv_bn_act, deconv_head
+from benchbench.nn.poseresnet import PoseResNet
 from benchbench.nn.resnet import EXPANSION, RESNET50_STAGES, ResNet50Trunk, resnet_stage
 
 REGRESSION_WIDTH = 448
@@ -23,6 +24,10 @@ REGRESSION_WIDTH = 448
 
 class BlazePose(nn.Module):
     """forward: points (N, 3, 2) in input pixels from the regression branch."""
+
+    grows_from = PoseResNet
+    """The heatmap branch is a PoseResNet's, parameter for parameter: a trained PoseResNet
+    checkpoint fills it (`init=` of benchbench.train), so stage 1 can be skipped."""
 
     def __init__(self, points: int = 3, deconv_width: int = 256, reg_width: int = REGRESSION_WIDTH,
                  input_size: int = CROP_SIZE) -> None:
@@ -46,6 +51,13 @@ class BlazePose(nn.Module):
             nn.Flatten(),
         )
         self.reg_out = nn.Linear(reg_width, 2 * points)
+
+    def after_growing(self) -> None:
+        """Start the regression branch's stages 2–4 as copies of the heatmap branch's trained ones."""
+        # A PoseResNet fills the heatmap branch; stages trained on the crops give the regression
+        # branch features to start from where random ones would need their own epochs on a CPU.
+        for own, trained in zip(self.reg_stages, self.backbone.stages[1:]):
+            own.load_state_dict(trained.state_dict())
 
     def heatmap_branch(self) -> list[nn.Module]:
         """Modules of the heatmap branch (stage 1 trains them; stage 2 freezes them)."""

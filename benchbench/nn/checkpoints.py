@@ -106,7 +106,8 @@ def load_into(network: nn.Module, path: str | Path, input_shape: tuple[int, int,
     """Load a checkpoint into `network` (as float32), refusing one of another network class or input shape.
 
     With `grow`, a checkpoint of the network's `grows_from` class is accepted too: its weights
-    fill the parameters the two share, and the network's own additions keep their initial values.
+    fill the parameters the two share, and the network's own additions keep their initial values
+    (or what its `after_growing()` makes of them).
     """
     payload = read_checkpoint(path)
     meta = checkpoint_meta(payload)
@@ -128,6 +129,8 @@ def load_into(network: nn.Module, path: str | Path, input_shape: tuple[int, int,
         raise CheckpointMismatch(f"checkpoint {path} has weights {unknown[:3]} that {expected} does not")
     weights = {k: v.to(reference[k].dtype) if k in reference else v for k, v in payload["state_dict"].items()}
     network.load_state_dict(weights, strict=not growing)
+    if growing and hasattr(network, "after_growing"):
+        network.after_growing()
     return meta
 
 

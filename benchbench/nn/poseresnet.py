@@ -20,7 +20,7 @@ class PoseResNet(nn.Module):
         self.decode = ArgmaxDecoder()
 
     def heatmaps(self, x: torch.Tensor) -> torch.Tensor:
-        """Raw 64×64 heatmaps, trained against Gaussian targets with MSE."""
+        """Raw 64×64 heatmaps, trained by cross-entropy of their softmax against Gaussian targets."""
         return self.head(self.backbone(x)[-1])
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
