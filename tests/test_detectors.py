@@ -37,7 +37,7 @@ def test_missing_weights_fail_with_one_line_saying_how_to_train(name: str, empty
 
 def lpn_checkpoint(path: Path, input_shape: tuple[int, int, int] = (3, 256, 256)) -> Path:
     """An untrained LightPointNet checkpoint with real metadata."""
-    meta = CheckpointMeta(detector="lightpointnet", network_class="", input_shape=input_shape)
+    meta = CheckpointMeta(plugin="lightpointnet", network_class="", input_shape=input_shape)
     return save_checkpoint(path, LightPointNet(), meta)
 
 
@@ -58,7 +58,7 @@ def test_weights_path_loads_any_checkpoint(tmp_path: Path) -> None:
     detector = build_plugin("detector", {"name": "lightpointnet", "weights": str(path)})
     assert detector.weights_path == path
     assert detector.fingerprint() == file_sha256(path)
-    assert detector.checkpoint.detector == "lightpointnet"
+    assert detector.checkpoint.plugin == "lightpointnet"
 
 
 needs_shipped = pytest.mark.skipif(not SHIPPED.is_file(), reason="no shipped LightPointNet weights yet")

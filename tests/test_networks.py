@@ -73,6 +73,20 @@ def test_a_lightpointnet_checkpoint_grows_into_the_skip_variant_unchanged(tmp_pa
     assert params(grown) - params(parent) == (48 + 24 + 16 + 3) * 256
 
 
+@pytest.mark.slow
+def test_a_poseresnet_checkpoint_grows_into_blazepose_with_its_stages_in_the_regression_branch(tmp_path) -> None:
+    torch.manual_seed(0)
+    parent = PoseResNet().eval()
+    path = save_checkpoint(tmp_path / "prn.pt", parent, CheckpointMeta("poseresnet", "", (3, 256, 256)))
+    grown = BlazePose()
+    load_into(grown, path, (3, 256, 256), grow=True)
+    x = torch.randn(1, 3, 256, 256)
+    with torch.inference_mode():
+        assert torch.equal(parent.heatmaps(x), grown.eval().heatmaps(x))
+    for own, trained in zip(grown.reg_stages, parent.backbone.stages[1:]):
+        assert all(torch.equal(a, b) for a, b in zip(own.state_dict().values(), trained.state_dict().values()))
+
+
 @pytest.mark.parametrize("network", [
     LightPointNet, LightPointNetSkip, ReceptionNet, pytest.param(PoseResNet, marks=pytest.mark.slow), pytest.param(BlazePose, marks=pytest.mark.slow),
 ])

@@ -169,6 +169,33 @@ def test_training_learns_drawn_contact_areas_and_resumes(tmp_path, monkeypatch) 
     assert again["history"] == result["history"]  # resumed at the end: nothing retrained
 
 
+def test_the_shipped_weights_are_a_checkpoint_of_the_detectors_format() -> None:
+    from benchbench.nn.checkpoints import checkpoint_meta, read_checkpoint
+
+    meta = checkpoint_meta(read_checkpoint(SHIPPED_WEIGHTS))
+    assert (meta.plugin, meta.axis, meta.input_shape) == ("yolov3_tiny", "roi", (3, 416, 416))
+    assert meta.network_class == "benchbench.nn.yolov3_tiny.YoloV3Tiny"
+    assert meta.config["anchors"] == [list(a) for a in DEFAULT_ANCHORS] and meta.storage_dtype == "float16"
+
+
+def test_a_run_folder_of_other_options_is_refused_and_kept(tmp_path, monkeypatch) -> None:
+    import benchbench.train.roi as train_roi
+
+    splits = {"train": drawn_frames(8, seed=0), "val": drawn_frames(4, seed=1)}
+    monkeypatch.setattr(train_roi, "cached_split", lambda config, split: splits[split])
+    base = [f"run_dir={tmp_path}", f"export={tmp_path / 'w.pt'}", "batch=8"]
+    train_roi.train(train_roi.parse([*base, "epochs=1"]))
+    last = (tmp_path / "last.pt").read_bytes()
+    with pytest.raises(SystemExit, match=r"last.pt was trained with other options; pass resume=false"):
+        train_roi.train(train_roi.parse([*base, "epochs=2"]))
+    assert (tmp_path / "last.pt").read_bytes() == last
+    splits["val"] = drawn_frames(4, seed=2)
+    with pytest.raises(SystemExit, match=r"last.pt is for roi 'yolov3_tiny' on other data"):
+        train_roi.train(train_roi.parse([*base, "epochs=1"]))
+    result = train_roi.train(train_roi.parse([*base, "epochs=1", "resume=false"]))
+    assert result["best_epoch"] == 1
+
+
 @pytest.mark.slow
 def test_shipped_weights_hit_99_percent_of_synthetic_test_frames() -> None:
     dataset = build_plugin("dataset", {"name": "synthetic_stills", "split": "test", "kind": "full"})

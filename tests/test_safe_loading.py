@@ -13,7 +13,9 @@ import torch
 from benchbench.core.config import build_plugin
 from benchbench.core.registry import get_plugin_class
 from benchbench.deploy.export import export_onnx
-from benchbench.nn.checkpoints import CheckpointMeta, main as checkpoints_main, read_checkpoint, save_checkpoint
+from benchbench.nn.checkpoints import (
+    CheckpointMeta, checkpoint_meta, main as checkpoints_main, read_checkpoint, save_checkpoint,
+)
 from benchbench.nn.lightpointnet import LightPointNet
 from benchbench.nn.safe_load import CheckpointRefused
 from benchbench.train.trainer import compose_config, train
@@ -90,6 +92,16 @@ def test_a_payload_in_the_resume_file_stops_training(hostile: tuple[Path, Path],
     assert not marker.exists()
 
 
+def test_a_payload_in_the_roi_resume_file_stops_its_training(hostile: tuple[Path, Path], tmp_path: Path) -> None:
+    import benchbench.train.roi as train_roi
+
+    path, marker = hostile
+    (tmp_path / "last.pt").write_bytes(path.read_bytes())
+    with pytest.raises(SystemExit, match=r"benchbench.train.roi: checkpoint .*last.pt refused"):
+        train_roi.train(train_roi.parse([f"run_dir={tmp_path}"]))
+    assert not marker.exists()
+
+
 def test_garbage_is_refused_naming_the_file(tmp_path: Path) -> None:
     path = tmp_path / "garbage.pt"
     path.write_bytes(b"\x80\x04not a checkpoint at all" * 10)
@@ -99,7 +111,7 @@ def test_garbage_is_refused_naming_the_file(tmp_path: Path) -> None:
 
 def test_the_shipped_weights_load_weights_only() -> None:
     payload = read_checkpoint(SHIPPED)
-    assert payload["meta"]["detector"] == "lightpointnet" and payload["state_dict"]
+    assert checkpoint_meta(payload).plugin == "lightpointnet" and payload["state_dict"]
 
 
 def test_a_resume_checkpoint_with_optimiser_state_and_history_loads_weights_only(tmp_path: Path) -> None:
@@ -109,7 +121,7 @@ def test_a_resume_checkpoint_with_optimiser_state_and_history_loads_weights_only
     optimizer.step()
     state = {"epoch": 1, "step": 1, "best": {"main": {"err_px_mean.mean3": 2.5}}, "spent": {"main": 1.5},
              "history": [{"epoch": 1, "stage": "main", "loss": 0.5, "val": {"err_px_mean.mean3": 2.5}}]}
-    meta = CheckpointMeta(detector="lightpointnet", network_class="", input_shape=(3, 256, 256),
+    meta = CheckpointMeta(plugin="lightpointnet", network_class="", input_shape=(3, 256, 256),
                           train={"config": {"profile": {"lr": 1e-3, "milestones": [0.5]}}, "command": "x"})
     path = save_checkpoint(tmp_path / "last.pt", net, meta, train_state=state, stage="main",
                            optimizer=optimizer.state_dict())

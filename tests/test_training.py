@@ -108,7 +108,7 @@ def test_blazepose_second_stage_freezes_the_heatmap_branch() -> None:
 def test_checkpoint_round_trip_in_fp16_keeps_metadata_and_points(tmp_path: Path) -> None:
     torch.manual_seed(0)
     net = LightPointNet().eval()
-    meta = CheckpointMeta(detector="lightpointnet", network_class="", input_shape=(3, 256, 256),
+    meta = CheckpointMeta(plugin="lightpointnet", network_class="", input_shape=(3, 256, 256),
                           data_fingerprint="abc", epochs=7, val_metrics={"err_px_mean.mean3": 1.25})
     path = save_checkpoint(tmp_path / "w.pt", net, meta, half=True)
     stored = read_checkpoint(path)

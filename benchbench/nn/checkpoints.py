@@ -29,13 +29,14 @@ class CheckpointMismatch(ValueError):
 
 @dataclass
 class CheckpointMeta:
-    """What a checkpoint is: which detector, network and data made it, and how well it did."""
+    """What a checkpoint is: which plugin, network and data made it, and how well it did."""
 
-    detector: str
+    plugin: str
+    """The name of the plugin the weights are for (a detector's, or a RoI locator's)."""
     network_class: str
     input_shape: tuple[int, int, int]
     config: dict[str, Any] = field(default_factory=dict)
-    """The detector's config (its Config dataclass as a dict)."""
+    """The network's config (a detector's Config dataclass as a dict, a RoI network's anchors)."""
     data_fingerprint: str = ""
     """Content hash of the training and validation data."""
     epochs: int = 0
@@ -44,6 +45,8 @@ class CheckpointMeta:
     train: dict[str, Any] = field(default_factory=dict)
     """The training config (profile, schedule, seed, augmentation) and command."""
     storage_dtype: str = "float32"
+    axis: str = "detector"
+    """The plugin axis: 'detector' or 'roi'."""
     format_version: int = FORMAT_VERSION
 
 
@@ -98,6 +101,8 @@ def checkpoint_meta(payload: dict[str, Any]) -> CheckpointMeta:
     """The metadata of a checkpoint dict as a CheckpointMeta."""
     meta = dict(payload["meta"])
     meta["input_shape"] = tuple(meta["input_shape"])
+    if "detector" in meta:  # files written before RoI networks shared the format name their plugin so
+        meta["plugin"] = meta.pop("detector")
     return CheckpointMeta(**meta)
 
 
@@ -116,7 +121,7 @@ def load_into(network: nn.Module, path: str | Path, input_shape: tuple[int, int,
     growing = grow and parent is not None and meta.network_class == f"{parent.__module__}.{parent.__qualname__}"
     if meta.network_class != expected and not growing:
         raise CheckpointMismatch(
-            f"checkpoint {path} holds a {meta.network_class} (detector {meta.detector!r}), "
+            f"checkpoint {path} holds a {meta.network_class} ({meta.axis} {meta.plugin!r}), "
             f"not the {expected} this detector needs"
         )
     if tuple(meta.input_shape) != tuple(input_shape):
@@ -172,7 +177,7 @@ def run_command(args: Any) -> int:
     import json
 
     if args.command == "show":
-        print(json.dumps(read_checkpoint(args.path)["meta"], indent=1, default=str))
+        print(json.dumps(asdict(checkpoint_meta(read_checkpoint(args.path))), indent=1, default=str))
     else:
         out = export_weights(args.source, args.target, half=not args.fp32)
         print(f"{out} ({out.stat().st_size / 2**20:.1f} MiB, sha256 {file_sha256(out)})")

@@ -5,7 +5,8 @@ synthetic_stills with kind=full) are resized to 416×416 once and cached as one 
 box is the contact area spanned by the three ground-truth points (plus a margin). Adam, a few
 epochs, bf16 autocast on CPU; a checkpoint after every epoch (resumed when the same run is started
 again); the best epoch on the validation split (RoI hit rate) is exported in fp16 as the shipped
-weights. Overrides are key=value pairs, e.g. `python -m benchbench.train.roi epochs=20 batch=8`.
+weights. The run folder holds last.pt and best.pt in the checkpoint format detectors use
+(benchbench.train.epochs). Overrides are key=value pairs, e.g. `python -m benchbench.train.roi epochs=20 batch=8`.
 """
 
 from __future__ import annotations
@@ -13,7 +14,6 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
-import os
 import sys
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -29,7 +29,8 @@ from benchbench.core.config import build_plugin
 from benchbench.core.contracts import Sample
 from benchbench.core.paths import atomic_path, cache_dir
 from benchbench.metrics.roi import roi_hit_rate
-from benchbench.nn.safe_load import load_weights_only
+from benchbench.nn.checkpoints import CheckpointMeta, export_weights
+from benchbench.train.epochs import check_same_run, read_resume, save_epoch
 from benchbench.nn.yolov3_tiny import DEFAULT_ANCHORS, INPUT_SIZE, YoloV3Tiny, resize_frame, yolo_loss
 
 @dataclass
@@ -64,6 +65,8 @@ class TrainRoiConfig:
     crop_size: int = 256
     max_epochs_without_gain: int = 100
     """Stop when the validation hit rate has not improved for this many epochs."""
+    resume: bool = True
+    """Continue from <run_dir>/last.pt where it exists (made with the same options and data)."""
 
 
 def contact_box(keypoints: np.ndarray, margin: float) -> np.ndarray:
@@ -143,26 +146,36 @@ def hit_rate_on(model: YoloV3Tiny, anchors: torch.Tensor, arrays: dict[str, np.n
     return roi_hit_rate(arrays["keypoints"], np.asarray(boxes))
 
 
-def save_roi_weights(model: YoloV3Tiny, anchors: torch.Tensor, path: Path, info: dict[str, Any]) -> None:
-    """fp16 state dict with anchors and training info, written atomically."""
-    state = {k: (v.half() if v.is_floating_point() else v) for k, v in model.state_dict().items()}
-    with atomic_path(path) as tmp:
-        torch.save({"state_dict": state, "anchors": anchors.tolist(), "info": info}, tmp)
-
-
 def export_path(config: TrainRoiConfig) -> Path:
     """Where the best weights go: config.export, else the file the RoI plugin loads by default."""
     return Path(config.export) if config.export else build_plugin("roi", {"name": config.roi}).weights_path()
 
 
+def arrays_fingerprint(*splits: dict[str, np.ndarray]) -> str:
+    """Content hash of the training and validation frames and their points."""
+    digest = hashlib.sha256()
+    for arrays in splits:
+        for name in ("images", "keypoints", "frame_wh"):
+            digest.update(np.ascontiguousarray(arrays[name]).tobytes())
+    return digest.hexdigest()
+
+
+def options(config: TrainRoiConfig) -> dict[str, Any]:
+    """The options that decide what a run trains (not where it writes or whether it resumes)."""
+    return {k: v for k, v in asdict(config).items() if k not in ("run_dir", "export", "resume", "threads")}
+
+
 def train(config: TrainRoiConfig) -> dict[str, Any]:
     """Train (resuming a checkpoint of the same run if there is one); returns the best epoch's figures."""
+    program = "benchbench.train.roi"
     if config.threads:
         torch.set_num_threads(config.threads)
     run_dir = Path(config.run_dir) if config.run_dir else cache_dir() / "train_roi" / config.roi
     run_dir.mkdir(parents=True, exist_ok=True)
+    payload = read_resume(run_dir, program) if config.resume else None
     train_arrays = cached_split(config, config.train_split)
     val_arrays = cached_split(config, config.val_split)
+    data_fingerprint = arrays_fingerprint(train_arrays, val_arrays)
     train_boxes = targets_416(train_arrays, config.box_margin_px)
     torch.manual_seed(config.seed)
     model = YoloV3Tiny().to(memory_format=torch.channels_last)
@@ -173,17 +186,26 @@ def train(config: TrainRoiConfig) -> dict[str, Any]:
         optimizer, max_lr=config.lr, total_steps=config.epochs * steps_per_epoch, pct_start=0.15
     )
     state: dict[str, Any] = {"epoch": 0, "best": -1.0, "best_epoch": -1, "history": []}
-    last = run_dir / "last.pt"
-    if last.exists():
-        checkpoint = load_weights_only(last)
-        if checkpoint["config"] == asdict(config):
-            model.load_state_dict(checkpoint["model"])
-            optimizer.load_state_dict(checkpoint["optimizer"])
-            scheduler.load_state_dict(checkpoint["scheduler"])
-            state = checkpoint["state"]
-            print(f"resumed after epoch {state['epoch']} (best val hit rate {state['best']:.4f})")
-        else:
-            print(f"checkpoint {last} is of another config; starting afresh")
+    if payload is not None:
+        check_same_run(payload, run_dir, program, config.roi, data_fingerprint)
+        if payload["meta"]["train"].get("options") != options(config):
+            # the one-cycle schedule is fixed by epochs and batch: another schedule cannot continue this one
+            raise SystemExit(f"{program}: {run_dir / 'last.pt'} was trained with other options; "
+                             f"pass resume=false or another run_dir=")
+        model.load_state_dict(payload["state_dict"])
+        optimizer.load_state_dict(payload["optimizer"])
+        scheduler.load_state_dict(payload["scheduler"])
+        state = payload["train_state"]
+        print(f"resumed after epoch {state['epoch']} (best val hit rate {state['best']:.4f})")
+
+    def meta_for(epoch: int, hit_rate: float) -> CheckpointMeta:
+        return CheckpointMeta(
+            plugin=config.roi, axis="roi", network_class="", input_shape=(3, INPUT_SIZE, INPUT_SIZE),
+            config={"anchors": anchors.tolist()}, data_fingerprint=data_fingerprint, epochs=epoch,
+            val_metrics={"val_hit_rate": hit_rate},
+            train={"command": f"python -m {program}", "config": asdict(config), "options": options(config)},
+        )
+
     for epoch in range(state["epoch"], config.epochs):
         model.train()
         rng = np.random.default_rng([config.seed, epoch])
@@ -205,13 +227,13 @@ def train(config: TrainRoiConfig) -> dict[str, Any]:
         state["epoch"] = epoch + 1
         state["history"].append({"epoch": epoch + 1, "loss": float(np.mean(losses)), "val_hit_rate": val})
         print(f"epoch {epoch + 1}: loss {np.mean(losses):.3f}, val hit rate {val:.4f}", flush=True)
-        if val > state["best"]:
+        improved = val > state["best"]
+        if improved:
             state["best"], state["best_epoch"] = val, epoch + 1
-            save_roi_weights(model, anchors, export_path(config), {
-                "epoch": epoch + 1, "val_hit_rate": val, "config": asdict(config)})
-        with atomic_path(last) as tmp:
-            torch.save({"model": model.state_dict(), "optimizer": optimizer.state_dict(),
-                        "scheduler": scheduler.state_dict(), "state": state, "config": asdict(config)}, tmp)
+        save_epoch(run_dir, model, meta_for(epoch + 1, val), ["best.pt"] if improved else [], train_state=state,
+                   optimizer=optimizer.state_dict(), scheduler=scheduler.state_dict())
+        if improved:
+            export_weights(run_dir / "best.pt", export_path(config))
         if epoch + 1 - state["best_epoch"] >= config.max_epochs_without_gain:
             break
     return {"best_val_hit_rate": state["best"], "best_epoch": state["best_epoch"], "history": state["history"]}

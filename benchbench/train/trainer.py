@@ -24,9 +24,8 @@ from torch import nn
 from tqdm import tqdm
 
 from benchbench.data.augment import AugmentConfig, Augmenter, PaperAugmentation
-from benchbench.nn.checkpoints import (
-    CheckpointMeta, checkpoint_meta, load_into, read_checkpoint, save_checkpoint,
-)
+from benchbench.nn.checkpoints import CheckpointMeta, load_into, read_checkpoint
+from benchbench.train.epochs import RESUME_FILE, check_same_run, read_resume, save_epoch
 from benchbench.core.config import build_plugin, register_configs
 from benchbench.core.keypoints import CROP_SIZE, HEATMAP_STRIDE, pixel_to_cell
 from benchbench.metrics.bins import point_metrics
@@ -386,11 +385,7 @@ def train(cfg: DictConfig, command: str = "") -> Path:
     if cfg.channels_last:
         net = net.to(memory_format=torch.channels_last)
     # the resume file is read before the data, so that a refused one fails at once
-    resume_file = out / "last.pt"
-    try:
-        payload = read_checkpoint(resume_file) if cfg.resume and resume_file.is_file() else None
-    except ValueError as exc:  # CheckpointRefused: a resume file that is not weights-only is never unpickled
-        raise SystemExit(f"benchbench.train: {exc}; pass resume=false or another out=") from None
+    payload = read_resume(out, "benchbench.train") if cfg.resume else None
     train_split = load_split(cfg.dataset, cfg.train_split, profile.train_limit)
     val_split = load_split(cfg.dataset, cfg.val_split, profile.val_limit)
     data_fingerprint = hashlib.sha256(f"{train_split.fingerprint}:{val_split.fingerprint}".encode()).hexdigest()
@@ -401,23 +396,20 @@ def train(cfg: DictConfig, command: str = "") -> Path:
     total_epochs = sum(s.epochs for s in stages)
     state = {"epoch": 0, "step": 0, "best": {}, "history": []}
     if payload is not None:
-        meta = checkpoint_meta(payload)
-        if meta.detector != name or meta.data_fingerprint != data_fingerprint:
-            raise SystemExit(f"benchbench.train: {resume_file} is for detector {meta.detector!r} on other data; "
-                             f"pass resume=false or another out=")
+        check_same_run(payload, out, "benchbench.train", name, data_fingerprint)
         net.load_state_dict(payload["state_dict"])
         state = payload["train_state"]
-        print(f"resuming from {resume_file} after epoch {state['epoch']}", file=sys.stderr)
+        print(f"resuming from {out / RESUME_FILE} after epoch {state['epoch']}", file=sys.stderr)
     elif cfg.init:
         try:
             start = load_into(net, Path(cfg.init).expanduser(), (3, CROP_SIZE, CROP_SIZE), grow=True)
         except (FileNotFoundError, ValueError) as exc:  # CheckpointMismatch is a ValueError
             raise SystemExit(f"benchbench.train: init={cfg.init}: {exc}") from exc
-        print(f"starting from {cfg.init} ({start.epochs} epochs of {start.detector})", file=sys.stderr)
+        print(f"starting from {cfg.init} ({start.epochs} epochs of {start.plugin})", file=sys.stderr)
 
     def meta_for(epoch: int, metrics: dict[str, float]) -> CheckpointMeta:
         return CheckpointMeta(
-            detector=name, network_class="", input_shape=(3, CROP_SIZE, CROP_SIZE), config=asdict(det_config),
+            plugin=name, network_class="", input_shape=(3, CROP_SIZE, CROP_SIZE), config=asdict(det_config),
             data_fingerprint=data_fingerprint, epochs=epoch, val_metrics=dict(metrics),
             train={"command": command, "config": OmegaConf.to_container(cfg, resolve=True),
                    "objective": cls.objective},
@@ -490,13 +482,12 @@ def train(cfg: DictConfig, command: str = "") -> Path:
                      "val": metrics}
             state["history"].append(entry)
             best = state["best"].get(stage.name)
-            if best is None or metrics[SELECTION_METRIC] < best[SELECTION_METRIC]:
+            improved = best is None or metrics[SELECTION_METRIC] < best[SELECTION_METRIC]
+            if improved:
                 state["best"][stage.name] = metrics
-                save_checkpoint(out / f"best_{stage.name}.pt", net, meta_for(epoch + 1, metrics))
-                if stage_index == len(stages) - 1:
-                    save_checkpoint(out / "best.pt", net, meta_for(epoch + 1, metrics))
-            save_checkpoint(resume_file, net, meta_for(epoch + 1, metrics), train_state=state, stage=stage.name,
-                            optimizer=optimizer.state_dict())
+            best_files = [f"best_{stage.name}.pt"] + (["best.pt"] if stage_index == len(stages) - 1 else [])
+            save_epoch(out, net, meta_for(epoch + 1, metrics), best_files if improved else [], train_state=state,
+                       stage=stage.name, optimizer=optimizer.state_dict())
             tqdm.write(
                 f"{name} {stage.name} epoch {epoch - first_epoch_of_stage + 1}: loss {entry['loss']:.4g}, "
                 f"val x-error {metrics[SELECTION_METRIC]:.2f} px, 0-1 px {metrics['bin_0_1.mean3']:.1%}, "

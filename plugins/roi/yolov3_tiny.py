@@ -12,7 +12,7 @@ import torch
 
 from benchbench.core.contracts import Box, RoiConfig, RoiLocator, Sample
 from benchbench.core.keypoints import CROP_SIZE
-from benchbench.nn.safe_load import load_weights_only
+from benchbench.nn.checkpoints import load_into
 from benchbench.nn.yolov3_tiny import INPUT_SIZE, YoloV3Tiny, decode, nms, resize_frame
 from benchbench_plugins.roi.boxes import centred_box, frame_wh
 
@@ -65,10 +65,9 @@ class YoloV3TinyRoI(RoiLocator):
             path = self.weights_path()
             if not path.exists():
                 raise FileNotFoundError(f"yolov3_tiny RoI: no weights at {path}; train with python -m benchbench.train.roi")
-            checkpoint = load_weights_only(path)
             model = YoloV3Tiny()
-            model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in checkpoint["state_dict"].items()})
-            self.use_network(model, torch.tensor(checkpoint["anchors"], dtype=torch.float32))
+            meta = load_into(model, path, (3, INPUT_SIZE, INPUT_SIZE))
+            self.use_network(model, torch.tensor(meta.config["anchors"], dtype=torch.float32))
         assert self.model is not None and self.anchors is not None
         return self.model, self.anchors
 

@@ -109,7 +109,7 @@ def lightpointnet_detector(folder: Path, seed: int = 0) -> LearnedDetector:
 
     path = folder / f"lightpointnet-random-{seed}.pt"
     if not path.exists():
-        meta = CheckpointMeta(detector="lightpointnet", network_class="", input_shape=(3, 256, 256))
+        meta = CheckpointMeta(plugin="lightpointnet", network_class="", input_shape=(3, 256, 256))
         save_checkpoint(path, randomise(LightPointNet(), seed), meta)
     return build_plugin("detector", {"name": "lightpointnet", "weights": str(path)})
 
