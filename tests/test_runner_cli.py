@@ -109,6 +109,14 @@ def test_sweep_runs_the_cross_product_and_records_failures(plugin_python, labelm
     assert str(missing) in failed["error"]
 
 
+def test_a_glob_sweep_over_an_axis_runs_the_plugins_it_matches(plugin_python, labelme_root, tmp_path):
+    out = tmp_path / "results"
+    args = [*data_args(labelme_root, out), "tracker=example_shift", "corruption=none", "-m", "detector=glob(example_*)"]
+    result = run_benchbench(plugin_python, *args, cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert [r["axes"]["detector"] for r in records(out)] == ["example_edges"]
+
+
 def test_rerun_skips_ok_records_and_force_reruns(plugin_python, labelme_root, tmp_path):
     out = tmp_path / "results"
     args = [*EXAMPLE, *data_args(labelme_root, out)]

@@ -73,6 +73,7 @@ def presets() -> str:
 def check_overrides(overrides: list[str], loaded: list[LoadedPlugin]) -> str | None:
     """One line naming an unknown or broken plugin chosen on the command line, else None."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.core.override_parser.types import Glob
     from hydra.errors import HydraException
 
     try:
@@ -83,8 +84,12 @@ def check_overrides(overrides: list[str], loaded: list[LoadedPlugin]) -> str | N
         axis = override.key_or_group
         if axis not in AXES or override.is_delete() or override.package:
             continue
-        chosen = list(override.sweep_iterator()) if override.is_sweep_override() else [override.value()]
         plugins = {p.ref.name: p for p in loaded if p.ref.axis == axis}
+        value = override.value()
+        if isinstance(value, Glob):  # glob(...) picks among the axis's own names, so only broken ones can fail
+            chosen = value.filter(sorted(plugins))
+        else:
+            chosen = list(override.sweep_iterator()) if override.is_sweep_override() else [value]
         for name in map(str, chosen):
             if name not in plugins:
                 return unknown_name_message(axis, name, sorted(plugins))
