@@ -15,6 +15,7 @@ from benchbench.plots.save import save_figure
 from benchbench.report.cells import key_text, to_markdown
 from benchbench.report.grouping import RECORD, RECORDS, aggregate, honest_by, row_statuses, row_values
 from benchbench.report.latex import to_latex
+from benchbench.report.reference import SOURCE, reference_dir, with_reference_rows
 from benchbench.run.records import iter_record_files, read_record
 from benchbench.run.summary import HEADLINE_METRICS
 
@@ -96,6 +97,8 @@ def make_table(frame: pd.DataFrame, by: list[str] | None, metrics: list[str],
     if data.empty:
         raise ValueError(f"no ok records among {len(frame)} (use --all to show failed and unavailable runs)")
     keys = row_keys(data, by)
+    if SOURCE in data.columns and (data[SOURCE] == "reference").any():
+        keys.append(SOURCE)  # a reference row says so, and is never averaged with the records read
     data = data.assign(**{m: float("nan") for m in metrics if resolve_column(data, m) not in data.columns})
     table = aggregate(data.rename(columns={resolve_column(data, m): m for m in metrics}), keys, metrics)
     if include_all:
@@ -155,18 +158,20 @@ def bins_figure(frame: pd.DataFrame, by: list[str] | None, point: str, path: Pat
     if table[columns].isna().all().all():
         return []
     labels = [" / ".join(map(key_text, idx if isinstance(idx, tuple) else (idx,))) for idx in table.index]
-    fig, ax = plt.subplots(figsize=(max(6, 0.9 * len(labels) + 2), 4))
-    bottom = pd.Series(0.0, index=table.index)
+    # Horizontal bars: the figure grows in height with the rows and every label reads level.
+    fig, ax = plt.subplots(figsize=(8, 1.6 + 0.32 * len(labels)))
+    left = pd.Series(0.0, index=table.index)
     for column, name, colour in zip(columns, BIN_LABELS, BIN_COLOURS):
         values = table[column].fillna(0.0) * 100
-        ax.bar(labels, values, bottom=bottom, label=name, color=colour)
-        bottom = bottom + values
-    ax.set_ylabel(f"share of {point} x-errors (%)")
-    ax.set_xlabel(" / ".join(table.index.names))
-    ax.set_ylim(0, 100)
+        ax.barh(labels, values, left=left, label=name, color=colour)
+        left = left + values
+    ax.set_xlabel(f"share of {point} x-errors (%)")
+    ax.set_ylabel(" / ".join(table.index.names))
+    ax.set_xlim(0, 100)
+    ax.invert_yaxis()  # the first row on top, as in the table
     # Outside the axes: bars reach 100%, so any corner inside would hide one of them.
     ax.legend(title="|x error|", loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8)
-    plt.setp(ax.get_xticklabels(), rotation=30, ha="right", fontsize=8)
+    plt.setp(ax.get_yticklabels(), fontsize=8)
     fig.tight_layout()
     written = save_figure(fig, path)
     plt.close(fig)
@@ -192,6 +197,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=None, help="folder for table.md/.tex/.csv and figures "
                         "(default: <first path>/report)")
     parser.add_argument("--all", action="store_true", help="include failed and unavailable runs, with a status column")
+    parser.add_argument("--no-reference", action="store_true", help="do not add the shipped reference records of "
+                        "detectors whose runs were unavailable (no weights here; their rows say 'reference' in "
+                        "the source column)")
     parser.add_argument("--no-figures", action="store_true", help="write tables only")
     parser.add_argument("--table", choices=("metrics", "tab4", "tab5", "precision"), default="metrics",
                         help="metrics: the --by/--metrics table; tab4: the paper's Tab. 4 (rows sequence × detector "
@@ -227,6 +235,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     try:
         frame = load_records(args.paths)
+        if args.table == "metrics" and not args.no_reference:
+            frame = with_reference_rows(frame, load_records([reference_dir()]))
         by = _split(args.by) if args.by else None
         if args.table == "metrics":
             table = make_table(frame, by, _split(args.metrics), include_all=args.all, records=args.html)

@@ -68,8 +68,9 @@ class Stages:
 
 def build_stages(cfg: DictConfig) -> Stages:
     """Instantiate every stage of a run from its config."""
-    return Stages(**{axis: build_detector(cfg[axis]) if axis == "detector" else build_plugin(axis, cfg[axis])
-                     for axis in PIPELINE_AXES})
+    # the detector first: a network without weights is known before a dataset generates its data
+    detector = build_detector(cfg.detector)
+    return Stages(detector=detector, **{axis: build_plugin(axis, cfg[axis]) for axis in PIPELINE_AXES if axis != "detector"})
 
 
 def build_detector(config: DictConfig) -> Detector:

@@ -1,0 +1,51 @@
+"""Reference rows: the shipped reference records stand in for runs that were unavailable here.
+
+A detector whose weights a machine lacks (PoseResNet and BlazePose do not fit in the package) is
+recorded `unavailable`; the report then shows the reference benchmark's record of the same
+detector on the same data, marked `reference` in the `source` column, instead of nothing.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+SOURCE = "source"
+"""Column naming where a row's records come from: 'reference' (shipped) or 'records' (the folders read)."""
+MATCHED = ("detector", "tracker", "corruption", "backend", "dataset", "roi")
+"""What a reference record must share with an unavailable run, besides the dataset options."""
+
+
+def reference_dir() -> Path:
+    """The folder of the reference records shipped with benchbench."""
+    import benchbench_reference
+
+    return Path(benchbench_reference.__file__).resolve().parent
+
+
+def same_data(run: pd.Series, reference: pd.DataFrame) -> pd.Series:
+    """Which reference rows share the run's axes and dataset options (its record limit aside)."""
+    match = pd.Series(True, index=reference.index)
+    for column in [*MATCHED, *(c for c in run.index if c.startswith("cfg.dataset."))]:
+        if column in run.index and column not in ("cfg.dataset.cache_dir", "cfg.dataset.workers"):
+            values = reference[column] if column in reference.columns else pd.Series(None, index=reference.index)
+            match &= values.astype(object).map(repr) == repr(run[column])
+    return match
+
+
+def with_reference_rows(frame: pd.DataFrame, reference: pd.DataFrame) -> pd.DataFrame:
+    """`frame` plus the ok `reference` records of every unavailable run whose detector has no ok record there.
+
+    Rows get a SOURCE column when any are added; a reference record already among `frame` is not repeated.
+    """
+    if frame.empty or reference.empty or "detector" not in frame.columns:
+        return frame
+    ok_detectors = set(frame.loc[frame["status"] == "ok", "detector"])
+    wanted = frame[(frame["status"] == "unavailable") & ~frame["detector"].isin(ok_detectors)]
+    candidates = reference[(reference["status"] == "ok") & ~reference["key"].isin(set(frame["key"]))]
+    picked = [candidates[same_data(run, candidates)] for _, run in wanted.iterrows()]
+    added = pd.concat(picked).drop_duplicates("key") if picked else candidates.iloc[:0]
+    if added.empty:
+        return frame
+    return pd.concat([frame.assign(**{SOURCE: "records"}), added.assign(**{SOURCE: "reference"})], ignore_index=True)

@@ -1,0 +1,52 @@
+"""Fig. 9 where some networks have no weights: the report shows the shipped reference records of
+those detectors, marked as such, next to the runs made here."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from benchbench.report.reference import reference_dir
+from support.venvs import run_benchbench
+
+UNSHIPPED = ("poseresnet", "blazepose")
+
+
+def reference_mean3(detector: str) -> float:
+    """bin_0_1.mean3 of the shipped reference record of `detector` on the clean test stills (Fig. 9)."""
+    for path in reference_dir().glob("*.json"):
+        record = json.loads(path.read_text())
+        config = record["config"]
+        if (record["axes"]["detector"], record["axes"]["corruption"], record["axes"]["tracker"]) == (detector, "none", "none") \
+                and record["axes"]["dataset"] == "synthetic_stills" and not config["dataset"].get("swing_shifts"):
+            return record["metrics"]["bin_0_1.mean3"]
+    raise AssertionError(f"no reference record of {detector} on the clean test stills")
+
+
+def test_detectors_without_weights_are_reported_by_their_reference_records(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("BENCHBENCH_CACHE", str(tmp_path / "cache"))  # no trained networks, no data
+    out = tmp_path / "results"
+    run = run_benchbench(Path(sys.executable), "-m", "experiment=fig9", f"detector={','.join(UNSHIPPED)}", "limit=2",
+                         f"output.dir={out}", cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    statuses = [json.loads(p.read_text())["status"] for p in (out / "records").glob("*.json")]
+    assert statuses == ["unavailable"] * len(UNSHIPPED)
+    assert not (tmp_path / "cache" / "synthetic").exists()  # known before any data was generated
+
+    report = run_benchbench(Path(sys.executable), str(out), "--no-figures", cwd=tmp_path, module="benchbench.report")
+    assert report.returncode == 0, report.stderr
+    table = pd.read_csv(out / "report" / "table.csv")
+    assert sorted(table["detector"]) == sorted(UNSHIPPED)
+    assert set(table["source"]) == {"reference"}
+    for detector in UNSHIPPED:
+        row = table[table["detector"] == detector].iloc[0]
+        assert row["bin_0_1.mean3"] == pytest.approx(reference_mean3(detector))
+
+    bare = run_benchbench(Path(sys.executable), str(out), "--no-figures", "--no-reference", cwd=tmp_path,
+                          module="benchbench.report")
+    assert bare.returncode == 2 and "no ok records among 2" in bare.stderr
