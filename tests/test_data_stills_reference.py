@@ -47,6 +47,7 @@ def test_default_stills_decode_to_the_reference_pixels_and_labels(tmp_path: Path
     splits = crop_splits(spec)
     for index in REFERENCE["scenes"]:
         assert render_scene(spec, index, tmp_path, splits) == spec.crops_per_scene
+        assert render_scene(spec, index, tmp_path, splits, kind="full") == 1
     written = written_hashes(tmp_path)
     assert sorted(written) == sorted(REFERENCE["images"])
     changed = [name for name, hashes in written.items() if hashes != REFERENCE["images"][name]]

@@ -162,7 +162,7 @@ def test_generation_is_deterministic_and_cached(tmp_path: Path) -> None:
     first = generate_stills(spec, tmp_path / "a", workers=1, progress=False)
     second = generate_stills(spec, tmp_path / "b", workers=1, progress=False)
     files = sorted(p.relative_to(first) for p in first.rglob("*.png"))
-    assert len(files) == 2 + 10
+    assert len(files) == 10  # the crops; full frames are a folder of their own
     for rel in files:
         assert (first / rel).read_bytes() == (second / rel).read_bytes()
     stamp = (first / files[0]).stat().st_mtime_ns
@@ -170,6 +170,41 @@ def test_generation_is_deterministic_and_cached(tmp_path: Path) -> None:
     assert (first / files[0]).stat().st_mtime_ns == stamp
     other = generate_stills(StillsSpec(n_scenes=2, seed=6), tmp_path / "a", workers=1, progress=False)
     assert other != first
+
+
+def test_full_frames_are_generated_apart_from_the_crops_when_asked_for(tmp_path: Path) -> None:
+    spec = StillsSpec(n_scenes=2, seed=5)
+    crops = generate_stills(spec, tmp_path, workers=1, progress=False)
+    assert not list(crops.glob("images/*full/*.png"))
+    full = generate_stills(spec, tmp_path, workers=1, progress=False, kind="full")
+    assert full == crops.with_name(crops.name + "-full")
+    assert len(list(full.glob("images/*full/*.png"))) == 2 and not list(full.glob("images/*256/*.png"))
+
+
+def test_an_edited_or_truncated_cache_is_generated_again(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    spec = StillsSpec(n_scenes=2, seed=5)
+    folder = generate_stills(spec, tmp_path, workers=1, progress=False)
+    image = sorted(folder.rglob("*.png"))[0]
+    label = sorted((folder / "labels").rglob("*.json"))[0]
+    good_image, good_label = image.read_bytes(), label.read_bytes()
+    stale = folder.with_name(folder.name + ".tmp-99999")  # left by a killed generation
+    (stale / "images").mkdir(parents=True)
+
+    image.write_bytes(good_image[: len(good_image) // 2])
+    assert generate_stills(spec, tmp_path, workers=1, progress=False) == folder
+    assert image.read_bytes() == good_image and not stale.exists()
+    assert f"{image} has {len(good_image) // 2} bytes" in capsys.readouterr().err
+
+    edited = good_label.replace(b"1", b"2", 1)
+    assert edited != good_label and len(edited) == len(good_label)
+    label.write_bytes(edited)
+    generate_stills(spec, tmp_path, workers=1, progress=False)
+    assert label.read_bytes() == good_label
+    assert f"{label} differs from its manifest" in capsys.readouterr().err
+
+    (folder / "manifest.json").unlink()  # a folder that never finished
+    generate_stills(spec, tmp_path, workers=1, progress=False)
+    assert (folder / "manifest.json").is_file() and image.read_bytes() == good_image
 
 
 def test_fingerprint_changes_with_generation_parameters(cache: Path) -> None:
@@ -202,7 +237,7 @@ def test_workers_render_the_same_stills_from_a_guarded_script(tmp_path: Path) ->
     folder = StillsSpec(n_scenes=2, seed=9).folder(tmp_path / "cache")
     in_process = generate_stills(StillsSpec(n_scenes=2, seed=9), tmp_path / "one", workers=1, progress=False)
     files = sorted(p.relative_to(folder) for p in folder.rglob("*.png"))
-    assert len(files) == 12
+    assert len(files) == 10
     assert all((folder / rel).read_bytes() == (in_process / rel).read_bytes() for rel in files)
 
 

@@ -24,7 +24,7 @@ def empty_cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     return tmp_path
 
 
-@pytest.mark.parametrize("name", ["poseresnet", "receptionnet", "blazepose"])
+@pytest.mark.parametrize("name", ["poseresnet", "blazepose"])
 def test_missing_weights_fail_with_one_line_saying_how_to_train(name: str, empty_cache: Path) -> None:
     with pytest.raises(MissingWeights) as caught:
         build_plugin("detector", {"name": name})
@@ -92,17 +92,20 @@ def test_shipped_lightpointnet_predicts_in_the_pixels_of_any_image_size() -> Non
     np.testing.assert_allclose(net_points.numpy(), points, atol=1e-3)
 
 
-@needs_shipped
 @pytest.mark.slow
-def test_shipped_lightpointnet_finds_the_points_on_synthetic_test_stills() -> None:
+@pytest.mark.parametrize("name", ["lightpointnet", "receptionnet"])
+def test_shipped_weights_find_the_points_on_synthetic_test_stills(name: str) -> None:
     from benchbench.metrics.bins import point_metrics
 
+    shipped = get_plugin_class("detector", name).shipped_weights
+    assert shipped.stat().st_size < 20 * 2**20
     data = build_plugin("dataset", {"name": "synthetic_stills", "split": "test"})
     samples = [s for _, s in zip(range(96), data)]
-    detector = build_plugin("detector", {"name": "lightpointnet"})
+    detector = build_plugin("detector", {"name": name})
+    assert detector.weights_path == shipped
     pred = detector.predict(np.stack([s.image for s in samples]))
     metrics = point_metrics(pred, np.stack([s.keypoints for s in samples]), 1.0)
     print({k: round(v, 3) for k, v in metrics.items() if k.startswith("bin_")})
-    # The shipped weights' level (README: 51.9% in 0–1 px, 0.3% misses on all 767 test crops),
-    # far from an untrained network's (0% in 0–1 px, ~40% misses); the issue's 70% is not met.
+    # The shipped weights' level (README: about 49% in 0–1 px and 0.3–0.4% misses on all 767 test
+    # crops for both), far from an untrained network's (0% in 0–1 px, ~40% misses).
     assert metrics["bin_0_1.mean3"] > 0.40 and metrics["bin_gt_20.mean3"] < 0.02

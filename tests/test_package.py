@@ -33,8 +33,10 @@ def installed(wheel: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_the_wheel_carries_the_configs_and_the_shipped_weights(wheel: Path) -> None:
     names = zipfile.ZipFile(wheel).namelist()
     for name in ("benchbench_conf/config.yaml", "benchbench_conf/experiment/fig9.yaml",
-                 "benchbench_plugins/detectors/weights/lightpointnet.pt", "benchbench/core/contracts.py"):
+                 "benchbench_plugins/detectors/weights/lightpointnet.pt",
+                 "benchbench_plugins/detectors/weights/receptionnet.pt", "benchbench/core/contracts.py"):
         assert name in names, name
+    assert any(n.startswith("benchbench_reference/") and n.endswith(".json") for n in names)  # the reference records
     assert not any(n.startswith(("tests/", "cache/", "results/")) for n in names)
 
 

@@ -23,7 +23,7 @@ def _generate(args: argparse.Namespace) -> int:
         seed=args.seed, mm_per_px_min=args.mm_per_px[0], mm_per_px_max=args.mm_per_px[1],
         backgrounds=list(args.backgrounds),
     )
-    folder = generate_stills(spec, args.cache_dir, args.workers)
+    folder = generate_stills(spec, args.cache_dir, args.workers, kind=args.kind)
     print(folder)
     return 0
 
@@ -76,6 +76,8 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--backgrounds", nargs="+", default=list(BACKGROUNDS), choices=BACKGROUNDS)
     gen.add_argument("--cache-dir", type=Path, default=None, help="default: $BENCHBENCH_CACHE, else ~/.cache/benchbench")
     gen.add_argument("--workers", type=int, default=0, help="processes (0: one per core)")
+    gen.add_argument("--kind", default="crop", choices=["crop", "full"],
+                     help="crop: the 256×256 RoI crops (default); full: the scenes' full frames, a folder of their own")
     gen.set_defaults(func=_generate)
 
     sheet = commands.add_parser(

@@ -10,10 +10,13 @@ import shutil
 import sys
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator
 
-COMPLETE = "meta.json"
-"""Written last into a generated folder: its presence means the folder is complete."""
+META = "meta.json"
+"""The generation parameters and counts of a generated folder of stills or swing sets."""
+MANIFEST = "manifest.json"
+"""Written last into a generated folder: every file's size, modification time and SHA-256. A
+folder is complete when it has one, and trusted while every file it lists is unchanged."""
 
 
 def params_hash(params: dict[str, Any]) -> str:
@@ -22,19 +25,72 @@ def params_hash(params: dict[str, Any]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def is_complete(folder: Path) -> bool:
-    """True where a generated folder was finished (its meta.json exists)."""
-    return (folder / COMPLETE).is_file()
+def file_digest(path: Path) -> str:
+    """Hex SHA-256 of a file's bytes."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for chunk in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(chunk)
+    return digest.hexdigest()
 
 
-def publish(tmp: Path, final: Path, meta: dict[str, Any]) -> Path:
-    """Mark a freshly generated temp folder complete and move it into place (first one wins)."""
-    (tmp / COMPLETE).write_text(json.dumps(meta, indent=1, sort_keys=True))
+def write_manifest(folder: Path) -> None:
+    """List every file under `folder` with its size, modification time and SHA-256 in its manifest."""
+    entries = {}
+    for path in sorted(p for p in folder.rglob("*") if p.is_file() and p.name != MANIFEST):
+        stat = path.stat()
+        entries[path.relative_to(folder).as_posix()] = [stat.st_size, stat.st_mtime_ns, file_digest(path)]
+    (folder / MANIFEST).write_text(json.dumps(entries, indent=0, sort_keys=True))
+
+
+def manifest_problem(folder: Path) -> str | None:
+    """None where every file of the folder's manifest is there unchanged; else what is wrong, naming the file."""
+    manifest = folder / MANIFEST
+    if not manifest.is_file():
+        return f"{folder} is incomplete (no {MANIFEST})"
     try:
+        entries = json.loads(manifest.read_text())
+        listed = [(folder / name, int(size), int(mtime), str(digest)) for name, (size, mtime, digest) in entries.items()]
+    except (ValueError, TypeError, AttributeError, UnicodeDecodeError) as exc:
+        return f"{manifest} is not a manifest ({exc})"
+    for path, size, mtime, digest in listed:
+        try:
+            stat = path.stat()
+        except OSError:
+            return f"{path} is missing"
+        if stat.st_size != size:
+            return f"{path} has {stat.st_size} bytes where its manifest says {size}"
+        # a file of unchanged size and time is not hashed again, so checking costs milliseconds
+        if stat.st_mtime_ns != mtime and file_digest(path) != digest:
+            return f"{path} differs from its manifest"
+    return None
+
+
+def cached_folder(final: Path, fill: Callable[[Path], dict[str, Any] | None]) -> Path:
+    """`final` where it is complete and intact; otherwise generated afresh by `fill(temp folder)`.
+
+    `fill` writes the files and returns the folder's meta.json content (None: it wrote its own).
+    Under the generation lock, temp folders left by a killed generation are removed, and a folder
+    that fails its manifest (a file edited, truncated or missing) is said so and generated again.
+    """
+    if manifest_problem(final) is None:
+        return final
+    with generation_lock(final):
+        problem = manifest_problem(final)
+        if problem is None:
+            return final  # another process generated it while this one waited
+        for stale in final.parent.glob(f"{final.name}.tmp-*"):
+            shutil.rmtree(stale, ignore_errors=True)
+        if final.exists():
+            print(f"benchbench: generating {final} again: {problem}", file=sys.stderr)
+            shutil.rmtree(final)
+        tmp = final.parent / f"{final.name}.tmp-{os.getpid()}"
+        tmp.mkdir(parents=True)
+        meta = fill(tmp)
+        if meta is not None:
+            (tmp / META).write_text(json.dumps(meta, indent=1, sort_keys=True))
+        write_manifest(tmp)
         tmp.rename(final)
-    except OSError:
-        # another process finished the same parameters first: keep its folder
-        shutil.rmtree(tmp, ignore_errors=True)
     return final
 
 

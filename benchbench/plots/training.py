@@ -9,6 +9,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from benchbench.nn.safe_load import load_weights_only  # noqa: E402
 from benchbench.plots.save import save_figure  # noqa: E402
@@ -34,6 +35,7 @@ def plot_training(runs: list[tuple[str, list[dict[str, Any]]]], out: str | Path)
     error.set_ylabel("validation mean x-error (px)")
     share.set_ylabel("validation mean3 in 0–1 px (%)")
     share.set_xlabel("epoch")
+    share.xaxis.set_major_locator(MaxNLocator(integer=True))
     for axes in (error, share):
         axes.grid(alpha=0.3)
     error.legend()

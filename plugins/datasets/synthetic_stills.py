@@ -55,7 +55,7 @@ class SyntheticStills(Dataset):
         cache = config.cache_dir or None
         self.root = (
             generate_swing(self.spec, config.split, config.swing_shifts, cache, config.workers) if config.swing_shifts
-            else generate_stills(self.spec, cache, config.workers)
+            else generate_stills(self.spec, cache, config.workers, kind=config.kind)
         )
         reader_config = LabelMeStills.Config(
             name="labelme", root=str(self.root), split=config.split,

@@ -1,8 +1,8 @@
 """Speed of the synthetic renderer on this machine's cores, alone and in generation with its files written.
 
-Issue 3 asks ≥ 200 crops/s and ≥ 20 full frames/s of rendering alone; issue 19 asks ≥ 150 crops/s
-of generation (one full frame and five crops a scene, each PNG and LabelMe JSON written), so that
-a first run's default stills are ready within about 45 s. Figures are printed and stored in
+The bars: ≥ 200 crops/s and ≥ 20 full frames/s of rendering alone, and ≥ 150 crops/s of
+generation (five crops a scene, each PNG and LabelMe JSON written; full frames are generated apart,
+when `kind=full` asks for them), so that a first run's default stills are ready within about 45 s. Figures are printed and stored in
 extra_info, not asserted; the generation test sets its rate beside the rendering rates measured
 earlier in the same run, since absolute rates follow whatever else the machine is doing:
 
@@ -61,18 +61,14 @@ def test_full_frame_rendering_rate(benchmark, pool, rates) -> None:
 
 
 def test_still_generation_rate(benchmark, rates, tmp_path: Path) -> None:
-    """End to end: workers started, scenes built, one full frame and five crops per scene, PNG + LabelMe JSON written."""
+    """End to end: workers started, scenes built, five crops per scene, PNG + LabelMe JSON written."""
     specs = iter(StillsSpec(n_scenes=GENERATED_SCENES, seed=s) for s in range(100))
     benchmark.pedantic(lambda: generate_stills(next(specs), tmp_path, progress=False), rounds=2, warmup_rounds=0)
-    rate = _report(benchmark, rates, "crops generated (with their full frames, written)",
-                   GENERATED_SCENES * CROPS_PER_SCENE, 150.0)
-    crops, frames = rates.get("256×256 crops rendered"), rates.get("1920×1080 full frames rendered")
-    if crops is None or frames is None:
-        print("rendering alone was not measured in this run: run the whole module for the ratios")
+    rate = _report(benchmark, rates, "crops generated (written)", GENERATED_SCENES * CROPS_PER_SCENE, 150.0)
+    crops = rates.get("256×256 crops rendered")
+    if crops is None:
+        print("rendering alone was not measured in this run: run the whole module for the ratio")
         return
-    # what generation would reach if building scenes and writing files cost nothing
-    rendering = CROPS_PER_SCENE / (CROPS_PER_SCENE / crops + 1 / frames)
-    benchmark.extra_info.update(to_crop_rendering=round(rate / crops, 3), to_scene_rendering=round(rate / rendering, 3))
-    print(f"rendering alone: {crops:.1f} crops/s, {frames:.1f} full frames/s, so {rendering:.1f} crops/s with their "
-          f"full frames; generation with files written: {rate:.1f} crops/s, {rate / crops:.3f}× crop rendering "
-          f"and {rate / rendering:.3f}× rendering the same crops and frames")
+    benchmark.extra_info.update(to_crop_rendering=round(rate / crops, 3))
+    print(f"rendering alone: {crops:.1f} crops/s; generation with files written: {rate:.1f} crops/s, "
+          f"{rate / crops:.3f}× crop rendering")

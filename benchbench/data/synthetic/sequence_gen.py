@@ -3,16 +3,14 @@
 from __future__ import annotations
 
 import dataclasses
-import os
-import shutil
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
 from benchbench.core import paths
-from benchbench.data.cache import generation_lock, params_hash
-from benchbench.data.sequence_layout import META, SequenceWriter, gt_row
+from benchbench.data.cache import cached_folder, params_hash
+from benchbench.data.sequence_layout import SequenceWriter, gt_row
 from benchbench.data.synthetic.sequences import SequencePlan, SequencesSpec, plan_sequence
 from benchbench.data.workers import render_parallel
 
@@ -47,33 +45,20 @@ def _render(job: tuple[SequencesSpec, str, int]) -> np.ndarray:
 def generate_sequence(spec: SequencesSpec, name: str, cache_dir: str | Path | None = None, workers: int = 0,
                       progress: bool = True) -> Path:
     """The folder of one named sequence (video or PNGs + gt.csv + meta.json), rendered unless cached."""
-    final = sequences_root(spec, cache_dir) / name
-    if (final / META).is_file():
-        return final
-    with generation_lock(final):
-        if (final / META).is_file():
-            return final
-        return _generate(spec, name, final, workers, progress)
 
+    def fill(tmp: Path) -> None:
+        plan = plan_sequence(spec, name)
+        cam = plan.params.camera
+        writer = SequenceWriter(tmp, spec.format, spec.fps, (cam.width, cam.height))
+        jobs = [(spec, name, i) for i in range(plan.frames)]
+        bar = tqdm(total=plan.frames, desc=f"sequence {name}", unit="frame", disable=not progress)
+        for frame in render_parallel(_render, jobs, workers):
+            writer.add(frame)
+            bar.update()
+        bar.close()
+        m = plan.motion
+        rows = [gt_row(i, float(m.time_s[i]), plan.keypoints(i), plan.displacement_mm(i), float(m.speed_kmh[i]),
+                       plan.corner_case(i)) for i in range(plan.frames)]
+        writer.finish(rows, {**plan.meta(), "generator": GENERATOR_VERSION, "format": spec.format})
 
-def _generate(spec: SequencesSpec, name: str, final: Path, workers: int, progress: bool) -> Path:
-    """Render one sequence into a temp folder and move it into place as `final`."""
-    tmp = final.parent / f"{name}.tmp-{os.getpid()}"
-    plan = plan_sequence(spec, name)
-    cam = plan.params.camera
-    writer = SequenceWriter(tmp, spec.format, spec.fps, (cam.width, cam.height))
-    jobs = [(spec, name, i) for i in range(plan.frames)]
-    bar = tqdm(total=plan.frames, desc=f"sequence {name}", unit="frame", disable=not progress)
-    for frame in render_parallel(_render, jobs, workers):
-        writer.add(frame)
-        bar.update()
-    bar.close()
-    m = plan.motion
-    rows = [gt_row(i, float(m.time_s[i]), plan.keypoints(i), plan.displacement_mm(i), float(m.speed_kmh[i]),
-                   plan.corner_case(i)) for i in range(plan.frames)]
-    writer.finish(rows, {**plan.meta(), "generator": GENERATOR_VERSION, "format": spec.format})
-    try:
-        tmp.rename(final)
-    except OSError:
-        shutil.rmtree(tmp, ignore_errors=True)
-    return final
+    return cached_folder(sequences_root(spec, cache_dir) / name, fill)

@@ -1,8 +1,12 @@
-"""Generating the synthetic stills: full frames and RoI crops in the paper's LabelMe layout, cached."""
+"""Generating the synthetic stills: RoI crops and, apart from them, full frames, in the paper's LabelMe layout, cached.
+
+The crops and the full frames of a set are two cache folders: a full frame costs as much to render
+and write as the scene's five crops together, and only RoI calibration reads them, so they are
+generated the first time `kind=full` asks for them.
+"""
 
 from __future__ import annotations
 
-import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -11,7 +15,7 @@ import numpy as np
 from tqdm import tqdm
 
 from benchbench.core import paths
-from benchbench.data.cache import generation_lock, is_complete, params_hash, publish
+from benchbench.data.cache import cached_folder, params_hash
 from benchbench.data.labelme import write_sample
 from benchbench.data.synthetic.crops import centred_box, crop_boxes
 from benchbench.data.synthetic.params import BACKGROUNDS
@@ -42,9 +46,10 @@ class StillsSpec:
         """The JSON-able parameters plus generator version that the cache is keyed on."""
         return {**asdict(self), "version": GENERATOR_VERSION}
 
-    def folder(self, cache_dir: str | Path | None = None) -> Path:
-        """The cache folder of this set: <cache>/synthetic/<hash>."""
-        return paths.cache_dir(cache_dir) / "synthetic" / f"stills-{params_hash(self.key())}"
+    def folder(self, cache_dir: str | Path | None = None, kind: str = "crop") -> Path:
+        """The cache folder of this set's crops, <cache>/synthetic/stills-<hash>, or of its full frames (…-full)."""
+        name = f"stills-{params_hash(self.key())}"
+        return paths.cache_dir(cache_dir) / "synthetic" / (name if kind == "crop" else f"{name}-full")
 
 
 def crop_splits(spec: StillsSpec) -> list[str]:
@@ -81,19 +86,22 @@ def scene_info(spec: StillsSpec, index: int, scene: Scene) -> dict[str, Any]:
     return {"mm_per_px": lateral_mm_per_px(scene), "scene": index, "background": scene.params.background, "seed": spec.seed}
 
 
-def render_scene(spec: StillsSpec, index: int, root: Path, splits: list[str]) -> int:
-    """Render and write one scene: its full frame (with RoI box) and its crops; returns crops written."""
+def render_scene(spec: StillsSpec, index: int, root: Path, splits: list[str], kind: str = "crop") -> int:
+    """Render and write one scene's crops, or (kind='full') its full frame with its RoI box; returns images written."""
     rng = scene_rng(spec, index)
     params = sample_scene(rng, (spec.mm_per_px_min, spec.mm_per_px_max), tuple(spec.backgrounds))
     scene = build_scene(params)
     keypoints = frame_keypoints(scene)
     frame = (params.camera.width, params.camera.height)
-    roi = centred_box(keypoints, frame)
     info = scene_info(spec, index, scene)
-    mine = scene_crop_splits(spec, index, splits)
-    full_split = scene_split(spec, index, splits)
     stem = f"scene{index:04d}"
-    write_sample(root, full_split, stem, render(scene), keypoints, {**info, "roi_box": list(roi)}, suffix="full")
+    if kind == "full":
+        # the crop boxes are the rng's last draws, so a full frame alone is the scene a crop shows
+        roi = centred_box(keypoints, frame)
+        write_sample(root, scene_split(spec, index, splits), stem, render(scene), keypoints,
+                     {**info, "roi_box": list(roi)}, suffix="full")
+        return 1
+    mine = scene_crop_splits(spec, index, splits)
     for k, box in enumerate(crop_boxes(keypoints, spec.crops_per_scene, rng, frame)):
         crop = render(scene, window=box)
         write_sample(root, mine[k], f"{stem}_crop{k}", crop, crop_offset(keypoints, box[:2]),
@@ -101,33 +109,27 @@ def render_scene(spec: StillsSpec, index: int, root: Path, splits: list[str]) ->
     return len(mine)
 
 
-def _work(job: tuple[StillsSpec, int, Path, list[str]]) -> int:
+def _work(job: tuple[StillsSpec, int, Path, list[str], str]) -> int:
     """Pool entry point: one scene."""
     return render_scene(*job)
 
 
 def generate_stills(spec: StillsSpec, cache_dir: str | Path | None = None, workers: int = 0,
-                    progress: bool = True) -> Path:
-    """The folder of the stills of `spec`, generated first unless already cached."""
-    final = spec.folder(cache_dir)
-    if is_complete(final):
-        return final
-    with generation_lock(final):
-        if is_complete(final):
-            return final
-        return _generate(spec, final, workers, progress)
-
-
-def _generate(spec: StillsSpec, final: Path, workers: int, progress: bool) -> Path:
-    """Render every scene of `spec` into a temp folder and publish it as `final`."""
-    tmp = final.parent / f"{final.name}.tmp-{os.getpid()}"
+                    progress: bool = True, kind: str = "crop") -> Path:
+    """The folder of the crops of `spec` (or of its full frames, kind='full'), generated first unless cached."""
     splits = crop_splits(spec)
-    jobs = [(spec, i, tmp, splits) for i in range(spec.n_scenes)]
-    bar = tqdm(total=spec.n_scenes * spec.crops_per_scene, desc="synthetic stills", unit="crop", disable=not progress)
-    # a scene is a fraction of a second of work: handed out one at a time, they keep every worker
-    # busy to the end, even a few scenes on many cores
-    for done in render_parallel(_work, jobs, workers, chunksize=1):
-        bar.update(done)
-    bar.close()
-    counts = {s: splits.count(s) for s in SPLITS}
-    return publish(tmp, final, {"spec": spec.key(), "crops": counts, "kind": "synthetic_stills"})
+
+    def fill(tmp: Path) -> dict[str, Any]:
+        jobs = [(spec, i, tmp, splits, kind) for i in range(spec.n_scenes)]
+        total = spec.n_scenes * (spec.crops_per_scene if kind == "crop" else 1)
+        bar = tqdm(total=total, desc=f"synthetic stills ({kind})", unit=kind, disable=not progress)
+        # a scene is a fraction of a second of work: handed out one at a time, they keep every worker
+        # busy to the end, even a few scenes on many cores
+        for done in render_parallel(_work, jobs, workers, chunksize=1):
+            bar.update(done)
+        bar.close()
+        scene_splits = splits if kind == "crop" else [scene_split(spec, i, splits) for i in range(spec.n_scenes)]
+        return {"spec": spec.key(), "kind": f"synthetic_stills_{kind}",
+                "counts": {s: scene_splits.count(s) for s in SPLITS}}
+
+    return cached_folder(spec.folder(cache_dir, kind), fill)

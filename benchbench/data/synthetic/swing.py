@@ -9,14 +9,13 @@ typical D from the context.
 from __future__ import annotations
 
 import dataclasses
-import os
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from tqdm import tqdm
 
-from benchbench.data.cache import generation_lock, is_complete, params_hash, publish
+from benchbench.data.cache import cached_folder, params_hash
 from benchbench.data.labelme import write_sample
 from benchbench.data.synthetic.crops import crop_boxes
 from benchbench.data.synthetic.render import frame_keypoints, render
@@ -85,16 +84,13 @@ def generate_swing(spec: StillsSpec, split: str, shifts: int, cache_dir: str | P
         raise ValueError(f"a swing set needs at least 2 wheel positions, got swing_shifts={shifts}")
     if split not in SPLITS:
         raise ValueError(f"unknown split {split!r}; swing sets exist for {', '.join(SPLITS)}")
-    final = swing_folder(spec, split, shifts, cache_dir)
-    if is_complete(final):
-        return final
-    with generation_lock(final):
-        if is_complete(final):
-            return final
-        tmp = final.parent / f"{final.name}.tmp-{os.getpid()}"
+
+    def fill(tmp: Path) -> dict[str, Any]:
         jobs = [(spec, i, shifts, tmp, split) for i in split_scenes(spec, split)]
         bar = tqdm(total=len(jobs) * shifts, desc=f"swing sets ({split})", unit="crop", disable=not progress)
         for done in render_parallel(_work, jobs, workers):
             bar.update(done)
         bar.close()
-        return publish(tmp, final, {"spec": swing_key(spec, split, shifts), "crops": {split: len(jobs) * shifts}, "kind": "synthetic_swing"})
+        return {"spec": swing_key(spec, split, shifts), "counts": {split: len(jobs) * shifts}, "kind": "synthetic_swing"}
+
+    return cached_folder(swing_folder(spec, split, shifts, cache_dir), fill)
