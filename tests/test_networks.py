@@ -142,6 +142,16 @@ def test_argmax_is_quantised_to_cell_centres() -> None:
     assert np.abs(points - truth).mean() > 0.5  # a real quantisation error, unlike soft-argmax
 
 
+def test_quarter_offset_moves_the_argmax_a_quarter_cell_towards_the_higher_neighbour() -> None:
+    logits = torch.zeros(2, 1, 64, 64)
+    logits[0, 0, 10, 20], logits[0, 0, 10, 21], logits[0, 0, 9, 20] = 1.0, 0.5, 0.3  # right and up higher
+    logits[1, 0, 0, 63] = 1.0  # a corner cell has one neighbour per axis: no refinement
+    refined = ArgmaxDecoder(quarter_offset=True)(logits).numpy()
+    np.testing.assert_allclose(refined[0, 0], [cell_to_pixel(20) + 1.0, cell_to_pixel(10) - 1.0])
+    np.testing.assert_allclose(refined[1, 0], ArgmaxDecoder()(logits).numpy()[1, 0])
+    assert isinstance(PoseResNet().decode, ArgmaxDecoder) and PoseResNet().decode.quarter_offset
+
+
 def test_blazepose_regression_branch_does_not_reach_the_heatmap_branch() -> None:
     torch.manual_seed(0)
     net = BlazePose().train()

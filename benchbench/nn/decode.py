@@ -39,14 +39,30 @@ class IntegralDecoder(_CellCentres):
 
 
 class ArgmaxDecoder(_CellCentres):
-    """Hard argmax: the centre of the highest cell of each map (quantised to the stride)."""
+    """Hard argmax: the centre of the highest cell of each map (quantised to the stride).
 
-    def __init__(self, size: int = 64, stride: int = HEATMAP_STRIDE) -> None:
+    With `quarter_offset`, SimpleBaseline's refinement (Xiao et al.'s inference): the point moves a
+    quarter of a cell towards the higher of its two neighbours on each axis, where it has both.
+    """
+
+    def __init__(self, size: int = 64, stride: int = HEATMAP_STRIDE, quarter_offset: bool = False) -> None:
         super().__init__(size, stride)
+        self.stride = stride
+        self.quarter_offset = quarter_offset
 
     def forward(self, heatmaps: torch.Tensor) -> torch.Tensor:
         n, k, h, w = heatmaps.shape
-        index = heatmaps.reshape(n, k, h * w).argmax(dim=-1)
+        flat = heatmaps.float().reshape(n, k, h * w)
+        index = flat.argmax(dim=-1)
         col = torch.remainder(index, w)
         row = torch.div(index, w, rounding_mode="floor")
-        return torch.stack([self.centres[col], self.centres[row]], dim=-1)
+        x, y = self.centres[col], self.centres[row]
+        if self.quarter_offset:
+            def at(offset: int) -> torch.Tensor:
+                return torch.gather(flat, -1, (index + offset).clamp(0, h * w - 1)[..., None])[..., 0]
+
+            inner_x = ((col > 0) & (col < w - 1)).to(flat.dtype)
+            inner_y = ((row > 0) & (row < h - 1)).to(flat.dtype)
+            x = x + 0.25 * self.stride * torch.sign(at(1) - at(-1)) * inner_x
+            y = y + 0.25 * self.stride * torch.sign(at(w) - at(-w)) * inner_y
+        return torch.stack([x, y], dim=-1)

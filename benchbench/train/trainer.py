@@ -246,10 +246,10 @@ class Stage:
 
 
 def heatmap_argmax(net: nn.Module, x: torch.Tensor) -> torch.Tensor:
-    """Points of a BlazePose heatmap branch, decoded by argmax as PoseResNet's."""
+    """Points of a BlazePose heatmap branch, decoded as PoseResNet's (argmax and quarter offset)."""
     from benchbench.nn.decode import ArgmaxDecoder
 
-    return ArgmaxDecoder().to(x.device)(net.heatmaps(x))
+    return ArgmaxDecoder(quarter_offset=True).to(x.device)(net.heatmaps(x))
 
 
 def stages_for(objective: str, profile: TrainProfile) -> list[Stage]:

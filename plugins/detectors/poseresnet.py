@@ -1,4 +1,4 @@
-"""`detector=poseresnet`: PoseResNet-50 SimpleBaseline, heatmap MSE, argmax decoding."""
+"""`detector=poseresnet`: PoseResNet-50 SimpleBaseline, heatmap cross-entropy, argmax decoding with its quarter offset."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from benchbench.nn.poseresnet import PoseResNet
 
 
 class PoseResNetDetector(TorchPointDetector):
-    """ResNet-50 trunk, three deconv blocks, argmax of the heatmaps (quantised to 4 px)."""
+    """ResNet-50 trunk, three deconv blocks, argmax of the heatmaps moved a quarter cell towards the higher neighbour."""
 
     @dataclass
     class Config(LearnedDetectorConfig):
