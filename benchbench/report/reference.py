@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 SOURCE = "source"
@@ -24,13 +25,20 @@ def reference_dir() -> Path:
     return Path(benchbench_reference.__file__).resolve().parent
 
 
+def canonical(value: object) -> str:
+    """A value as text that is the same for 5, 5.0 and numpy's 5 (a column with gaps holds floats)."""
+    if isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool):
+        return repr(float(value))
+    return repr(value)
+
+
 def same_data(run: pd.Series, reference: pd.DataFrame) -> pd.Series:
     """Which reference rows share the run's axes and dataset options (its record limit aside)."""
     match = pd.Series(True, index=reference.index)
     for column in [*MATCHED, *(c for c in run.index if c.startswith("cfg.dataset."))]:
         if column in run.index and column not in ("cfg.dataset.cache_dir", "cfg.dataset.workers"):
             values = reference[column] if column in reference.columns else pd.Series(None, index=reference.index)
-            match &= values.astype(object).map(repr) == repr(run[column])
+            match &= values.astype(object).map(canonical) == canonical(run[column])
     return match
 
 
