@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from benchbench.nn.checkpoints import CheckpointMeta, CheckpointMismatch, file_sha256, save_checkpoint
+from benchbench.core.paths import file_sha256
+from benchbench.nn.checkpoints import CheckpointMeta, CheckpointMismatch, save_checkpoint
 from benchbench.core.config import build_plugin
 from benchbench.core.contracts import MissingWeights
 from benchbench.core.registry import get_plugin_class

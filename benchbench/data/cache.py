@@ -12,6 +12,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
+from benchbench.core.paths import file_sha256
+
 META = "meta.json"
 """The generation parameters and counts of a generated folder of stills or swing sets."""
 MANIFEST = "manifest.json"
@@ -25,21 +27,12 @@ def params_hash(params: dict[str, Any]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def file_digest(path: Path) -> str:
-    """Hex SHA-256 of a file's bytes."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for chunk in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(chunk)
-    return digest.hexdigest()
-
-
 def write_manifest(folder: Path) -> None:
     """List every file under `folder` with its size, modification time and SHA-256 in its manifest."""
     entries = {}
     for path in sorted(p for p in folder.rglob("*") if p.is_file() and p.name != MANIFEST):
         stat = path.stat()
-        entries[path.relative_to(folder).as_posix()] = [stat.st_size, stat.st_mtime_ns, file_digest(path)]
+        entries[path.relative_to(folder).as_posix()] = [stat.st_size, stat.st_mtime_ns, file_sha256(path)]
     (folder / MANIFEST).write_text(json.dumps(entries, indent=0, sort_keys=True))
 
 
@@ -61,7 +54,7 @@ def manifest_problem(folder: Path) -> str | None:
         if stat.st_size != size:
             return f"{path} has {stat.st_size} bytes where its manifest says {size}"
         # a file of unchanged size and time is not hashed again, so checking costs milliseconds
-        if stat.st_mtime_ns != mtime and file_digest(path) != digest:
+        if stat.st_mtime_ns != mtime and file_sha256(path) != digest:
             return f"{path} differs from its manifest"
     return None
 

@@ -17,7 +17,7 @@ from typing import Any, Callable, Iterator
 import cv2
 import numpy as np
 
-from benchbench.nn.checkpoints import file_sha256
+from benchbench.core.paths import file_sha256
 from benchbench.core.contracts import Dataset, LearnedDetector, Sample
 from benchbench.core.paths import atomic_path
 from benchbench.deploy.export import INPUT_NAME, usable_onnx

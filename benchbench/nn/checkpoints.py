@@ -9,7 +9,6 @@ input shape, and refuses it with a message naming both otherwise.
 
 from __future__ import annotations
 
-import hashlib
 import sys
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -17,7 +16,7 @@ from typing import Any
 
 import torch
 from torch import nn
-from benchbench.core.paths import atomic_path
+from benchbench.core.paths import atomic_path, file_sha256
 from benchbench.nn.safe_load import load_weights_only
 
 FORMAT_VERSION = 1
@@ -54,15 +53,6 @@ def network_class_name(network: nn.Module) -> str:
     """'module.ClassName' of a network, as recorded in checkpoints."""
     cls = type(network)
     return f"{cls.__module__}.{cls.__qualname__}"
-
-
-def file_sha256(path: str | Path) -> str:
-    """Hex sha256 of a file's bytes."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for chunk in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(chunk)
-    return digest.hexdigest()
 
 
 def _atomic_torch_save(obj: Any, path: Path) -> None:

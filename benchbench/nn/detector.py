@@ -15,7 +15,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from benchbench.nn.checkpoints import file_sha256, load_into
+from benchbench.core.paths import file_sha256
+from benchbench.nn.checkpoints import load_into
 from benchbench.core.contracts import LearnedDetector, MissingWeights, PluginConfig
 from benchbench.core.paths import cache_dir
 

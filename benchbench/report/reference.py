@@ -12,6 +12,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from benchbench.report.grouping import NO_EFFECT
+
 SOURCE = "source"
 """Column naming where a row's records come from: 'reference' (shipped) or 'records' (the folders read)."""
 MATCHED = ("detector", "tracker", "corruption", "backend", "dataset", "roi")
@@ -36,7 +38,7 @@ def same_data(run: pd.Series, reference: pd.DataFrame) -> pd.Series:
     """Which reference rows share the run's axes and dataset options (its record limit aside)."""
     match = pd.Series(True, index=reference.index)
     for column in [*MATCHED, *(c for c in run.index if c.startswith("cfg.dataset."))]:
-        if column in run.index and column not in ("cfg.dataset.cache_dir", "cfg.dataset.workers"):
+        if column in run.index and not column.startswith(NO_EFFECT):
             values = reference[column] if column in reference.columns else pd.Series(None, index=reference.index)
             match &= values.astype(object).map(canonical) == canonical(run[column])
     return match

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -12,6 +11,7 @@ import torch
 
 from benchbench.core.contracts import Box, RoiConfig, RoiLocator, Sample
 from benchbench.core.keypoints import CROP_SIZE
+from benchbench.core.paths import file_sha256
 from benchbench.nn.checkpoints import load_into
 from benchbench.nn.yolov3_tiny import INPUT_SIZE, YoloV3Tiny, decode, nms, resize_frame
 from benchbench_plugins.roi.boxes import centred_box, frame_wh
@@ -54,7 +54,7 @@ class YoloV3TinyRoI(RoiLocator):
     def fingerprint(self) -> str:
         """Hash of the weights file."""
         path = self.weights_path()
-        return hashlib.sha256(path.read_bytes()).hexdigest()[:16] if path.exists() else ""
+        return file_sha256(path)[:16] if path.exists() else ""
 
     def use_network(self, model: YoloV3Tiny, anchors: torch.Tensor) -> None:
         """Use a network in memory (e.g. during training) instead of loading weights."""
