@@ -35,7 +35,8 @@ def plot_training(runs: list[tuple[str, list[dict[str, Any]]]], out: str | Path)
     error.set_ylabel("validation mean x-error (px)")
     share.set_ylabel("validation mean3 in 0–1 px (%)")
     share.set_xlabel("epoch")
-    share.xaxis.set_major_locator(MaxNLocator(integer=True))
+    share.xaxis.set_major_locator(MaxNLocator(integer=True, min_n_ticks=1))
+    share.set_xlim(0.5, start + 0.5)  # half an epoch either side: whole-epoch ticks even for a run of one epoch
     for axes in (error, share):
         axes.grid(alpha=0.3)
     error.legend()

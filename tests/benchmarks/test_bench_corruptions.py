@@ -1,6 +1,6 @@
 """Speed of every corruption on a 256×256 crop (random_crop: cutting one from a 1920×1080 frame).
 
-Bar (issue 4): median under 2 ms, under 3 ms for fog, snow and frost. Timings are printed and
+Bar: median under 2 ms, under 3 ms for fog, snow and frost. Timings are printed and
 stored in extra_info, not asserted:
 
     python -m pytest tests/benchmarks/test_corruptions.py -q -s --benchmark-columns=median,iqr,rounds

@@ -3,11 +3,11 @@
 Printed, as ratios of figures measured here:
 - end to end (read frame, crop the RoI, preprocess, infer + decode, track) on the best backend through
   the runner's own pipeline (benchbench.run.pipeline.Loop, two-stage as a run goes, and one-stage),
-  against the camera's 30 fps (the bar of issue 19: 100 FPS) and against the same run's PyTorch eager
+  against the camera's 30 fps (the bar: 100 FPS) and against the same run's PyTorch eager
   fp32 end to end, with the latency of one frame (from the start of its read to its tracked point)
   beside each rate, since reading frame t+1 while frame t is inferred lengthens the one as it may
   raise the other;
-- ONNX Runtime fp32 at least 1.3× PyTorch eager fp32 (the bar of issue 8; batch-1 latency).
+- ONNX Runtime fp32 at least 1.3× PyTorch eager fp32 (batch-1 latency).
 Load from elsewhere on a shared machine only ever adds time, so the fastest round is the least
 disturbed measure of what a backend costs: it picks the best backend (fastest of 40 batch-1 rounds,
 the medians printed beside) and gives each end-to-end figure (fastest of 3 runs of 120 frames).
