@@ -13,6 +13,8 @@ import torch
 
 from benchbench.core.config import build_plugin
 from benchbench.nn.complexity import count_complexity
+from benchbench.nn.detector import to_input
+from benchbench.nn.lightpointnet import LightPointNetSkip
 from benchbench.core.contracts import Backend, BackendUnavailable
 from benchbench.deploy.deconv import SubPixelConvTranspose, convertible, rewrite_transposed_convs
 from benchbench.deploy.export import INPUT_NAME, OUTPUT_NAME, export_onnx, network_hash
@@ -79,17 +81,19 @@ def exact_points(detector, inputs: np.ndarray) -> np.ndarray:
 
 def test_onnxruntime_fp32_on_lightpointnet_is_as_exact_as_pytorch(tmp_path: Path) -> None:
     # Random weights give diffuse heatmaps with several far-apart peaks, where the soft-argmax is
-    # most sensitive to rounding: PyTorch fp32 itself lands ~1e-3 px from the float64 result.
-    # So here ONNX Runtime must be as close to float64 as 1e-3 px, and to PyTorch as 2e-3 px;
-    # the 1e-3 px agreement itself is checked on the tiny net and on trained weights.
+    # most sensitive to rounding: PyTorch fp32 itself lands ~1e-3 px from the float64 result, and
+    # ONNX Runtime's stand-alone HardSwish kernel (graph optimisation below "all", where it is not
+    # fused into the conv) rounds a little differently, ~1.6e-3 px. So here ONNX Runtime must be as
+    # close to float64 as 2e-3 px, and to PyTorch as 3e-3 px; the 1e-3 px agreement itself is
+    # checked on the tiny net and on trained weights.
     detector = lightpointnet_detector(tmp_path)
     inputs = detector.preprocess(sketches(3, seed=7))
     exact = exact_points(detector, inputs)
     reference = backend("pytorch").prepare(detector)(inputs)
     for options in ORT_VARIANTS:
         points = backend("onnxruntime", **options).prepare(detector)(inputs)
-        assert np.abs(points - exact).max() < 1e-3, options
-        assert np.abs(points - reference).max() < 2e-3, options
+        assert np.abs(points - exact).max() < 2e-3, options
+        assert np.abs(points - reference).max() < 3e-3, options
     assert np.ptp(reference[:, :, 0], axis=0).max() > 1.0
 
 
@@ -189,29 +193,26 @@ def test_onnxruntime_int8_of_the_rewritten_decoder_has_integer_convs_only(labelm
                       int8={"format": "qoperator", "calibration": calibration}).prepare(detector)
     graph = onnx.load(str(predict.model)).graph
     ops = [node.op_type for node in graph.node]
-    # the only transposed convs left are the phase interleaves: depthwise, one-hot s×s kernels of stride s
-    constants = {node.output[0]: node.attribute[0].t for node in graph.node if node.op_type == "Constant"}
-    weights = {init.name: init for init in graph.initializer} | constants
-    interleaves = [node for node in graph.node if node.op_type == "ConvTranspose"]
-    assert interleaves
-    for node in interleaves:
-        kernel = onnx.numpy_helper.to_array(weights[node.input[1]])
-        assert kernel.shape[1] == 1 and sorted(np.unique(kernel)) == [0.0, 1.0]
-        assert (kernel.reshape(len(kernel), -1).sum(axis=1) == 1).all()
-    # every conv but the heatmap layer (kept float by default) is an integer conv
-    assert ops.count("Conv") == 1 and ops.count("QLinearConv") >= 6
+    # the 1×1 heatmap layer runs on each of the four phases before they are interleaved, and the
+    # interleave of its three channels is a DepthToSpace: no transposed conv is left
+    assert "ConvTranspose" not in ops and ops.count("DepthToSpace") == 1
+    # every conv but the heatmap layer's four phase copies (kept float by default) is an integer conv
+    weights = {init.name: init for init in graph.initializer}
+    floats = [node for node in graph.node if node.op_type == "Conv"]
+    assert len(floats) == 4 and ops.count("QLinearConv") >= 6
+    assert all(tuple(weights[node.input[1]].dims) == (3, 16, 1, 1) for node in floats)
 
 
 def test_onnxruntime_int8_leaves_the_layers_of_little_work_in_float(labelme_root: Path) -> None:
     # the tiny net's 11.4 M multiply-adds: the stem (3.5 M), the strided conv (2.4 M) and the decoder's four
-    # phase convs (1.05 M each) carry 5 % or more; the depthwise and 1×1 convs, the interleave and the
-    # heatmap layer less
+    # phase convs (1.05 M each) carry 5 % or more; the depthwise and 1×1 convs and the heatmap layer's
+    # four phase copies less
     detector = tiny_detector(seed=25)
     calibration = {"dataset": {"name": "labelme", "root": str(labelme_root), "split": "train"}, "images": 2}
     predict = backend("onnxruntime", precision="int8",
                       int8={"format": "qoperator", "min_macs_share": 0.05, "calibration": calibration}).prepare(detector)
     ops = [node.op_type for node in onnx.load(str(predict.model)).graph.node]
-    assert ops.count("QLinearConv") == 6 and ops.count("Conv") == 3 and ops.count("ConvTranspose") == 1
+    assert ops.count("QLinearConv") == 6 and ops.count("Conv") == 6 and ops.count("DepthToSpace") == 1
     with pytest.raises(ValueError, match="min_macs_share"):
         backend("onnxruntime", precision="int8", int8={"min_macs_share": 1.0, "calibration": calibration}).prepare(detector)
 
@@ -252,6 +253,32 @@ def test_only_transposed_convs_that_double_exactly_are_rewritten() -> None:
     assert not convertible(torch.nn.ConvTranspose2d(4, 4, 3, 2, 1))  # kernel not a multiple of the stride
     assert not convertible(torch.nn.ConvTranspose2d(4, 4, 4, 2, 1, groups=2))
     assert not convertible(torch.nn.ConvTranspose2d(4, 4, 4, 2, 0))  # output 2H + 2
+
+
+def test_a_heatmap_layer_after_a_whole_called_head_runs_on_each_phase() -> None:
+    network = tiny_detector(seed=13).network()
+    x = torch.from_numpy(to_input(sketches(2, seed=5)))
+    folded = rewrite_transposed_convs(network, x[:1])
+    stage = folded.head[0]
+    assert isinstance(stage, SubPixelConvTranspose) and stage.after is not None and stage.channels == 3
+    assert all(isinstance(layer, torch.nn.Identity) for layer in list(folded.head)[1:])
+    with torch.no_grad():
+        assert torch.allclose(folded(x), network(x), atol=1e-4)
+    # without an example input nothing tells whether the head is called as a whole: the layer stays
+    assert isinstance(rewrite_transposed_convs(network).head[3], torch.nn.Conv2d)
+
+
+def test_a_head_stepped_through_with_skips_keeps_its_heatmap_layer() -> None:
+    network = LightPointNetSkip(deconv_width=32).eval()
+    with torch.no_grad():
+        for skip in network.skips:  # non-zero skips, so that folding the layer past them would show
+            skip.weight.normal_(0.0, 0.1)
+    x = torch.from_numpy(to_input(sketches(2, seed=6)))
+    rewritten = rewrite_transposed_convs(network, x[:1])
+    assert isinstance(rewritten.head[-1], torch.nn.Conv2d)
+    assert all(stage.after is None for stage in rewritten.modules() if isinstance(stage, SubPixelConvTranspose))
+    with torch.no_grad():
+        assert torch.allclose(rewritten(x), network(x), atol=1e-3)
 
 
 def test_rewrite_keeps_the_true_macs_and_folds_norm_and_relu() -> None:

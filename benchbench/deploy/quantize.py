@@ -125,11 +125,25 @@ class _Reader:
 
 
 def output_layers(model: Path, ops: tuple[str, ...]) -> list[str]:
-    """Names of the last node of one of `ops` in the graph's (topological) order, as a list (empty if none)."""
+    """Names of the nodes of `ops` nearest the graph's outputs (reached from an output through other ops only),
+    in graph order: the heatmap layer, or each phase's copy of it where the export folded it into the phases."""
     import onnx
 
-    nodes = [node for node in onnx.load(str(model), load_external_data=False).graph.node if node.op_type in ops]
-    return [nodes[-1].name] if nodes else []
+    graph = onnx.load(str(model), load_external_data=False).graph
+    producers = {name: node for node in graph.node for name in node.output}
+    found: set[str] = set()
+    seen: set[int] = set()
+    pending = [output.name for output in graph.output]
+    while pending:
+        node = producers.get(pending.pop())
+        if node is None or id(node) in seen:
+            continue
+        seen.add(id(node))
+        if node.op_type in ops:
+            found.add(node.name)
+        else:
+            pending.extend(node.input)
+    return [node.name for node in graph.node if node.name in found]
 
 
 def light_layers(model: Path, ops: tuple[str, ...], min_share: float) -> list[str]:

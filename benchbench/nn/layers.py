@@ -12,7 +12,8 @@ class HardSwish(nn.Module):
     """Hard swish, eq. (1): x · ReLU6(x + 3) / 6."""
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return x * nn.functional.relu6(x + 3.0) / 6.0
+        # one fused op in eager PyTorch and one HardSwish node in ONNX, instead of four elementwise passes
+        return nn.functional.hardswish(x)
 
 
 class HardSigmoid(nn.Module):
@@ -23,7 +24,7 @@ class HardSigmoid(nn.Module):
     """
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return nn.functional.relu6(x + 3.0) / 6.0
+        return nn.functional.hardsigmoid(x)
 
 
 def activation(kind: str) -> nn.Module:

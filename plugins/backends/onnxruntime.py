@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 import numpy as np
+import torch
 from torch import nn
 
 from benchbench.core.config import build_plugin
@@ -144,9 +145,9 @@ class OnnxRuntimeBackend(Backend):
         spinning: bool = True
         """Let idle worker threads spin for the next call (lower latency, busier cores)."""
         deconv_as_conv: bool = True
-        """Export transposed convs as phase convs + depth-to-space (benchbench.deploy.deconv), batch norm and ReLU
-        folded in: the same function and true MACs, faster in fp32, and int8 then covers the decoder
-        (the CPU provider has no int8 transposed conv). False exports the network as it is."""
+        """Export transposed convs as phase convs + depth-to-space (benchbench.deploy.deconv), batch norm, ReLU and
+        a following 1×1 heatmap layer folded in: the same function and true MACs, faster in fp32, and int8 then
+        covers the decoder (the CPU provider has no int8 transposed conv). False exports the network as it is."""
         opset: int = DEFAULT_OPSET
         int8: Int8Config = field(default_factory=Int8Config)
 
@@ -166,7 +167,10 @@ class OnnxRuntimeBackend(Backend):
     def network(self, detector: LearnedDetector) -> nn.Module:
         """The detector's network as this backend exports it: transposed convs rewritten where deconv_as_conv."""
         network = detector.network()
-        return rewrite_transposed_convs(network) if self.config.deconv_as_conv else network
+        if not self.config.deconv_as_conv:
+            return network
+        width, height = detector.input_size
+        return rewrite_transposed_convs(network, torch.zeros(1, 3, height, width))
 
     def session(self, detector: LearnedDetector, network: nn.Module,
                 preprocess: Callable[[np.ndarray], np.ndarray]) -> OrtPredictor:
