@@ -16,6 +16,7 @@ from benchbench.nn.complexity import count_complexity
 from benchbench.nn.detector import to_input
 from benchbench.nn.lightpointnet import LightPointNetSkip
 from benchbench.core.contracts import Backend, BackendUnavailable
+from benchbench.core.ranges import ConfigError
 from benchbench.deploy.deconv import SubPixelConvTranspose, convertible, rewrite_transposed_convs
 from benchbench.deploy.export import INPUT_NAME, OUTPUT_NAME, export_onnx, network_hash
 from benchbench.deploy.image_input import ImageInput
@@ -317,6 +318,21 @@ def test_pytorch_bf16_runs_in_bf16_and_stays_close() -> None:
     # random weights give several comparable heatmap peaks, which bf16 rounding re-weighs: a few px
     error = np.abs(points - reference)
     assert 0 < error.max() and error.mean() < 5.0, error
+
+
+def test_onnxruntime_instances_share_a_batch_and_give_the_points_of_one_session(labelme_root: Path) -> None:
+    detector = tiny_detector(seed=8)
+    calibration = {"dataset": {"name": "labelme", "root": str(labelme_root), "split": "train"}, "images": 2}
+    crops = sketches(5, seed=9)  # an odd batch: unequal shares
+    for precision in ("fp32", "int8"):
+        one = backend("onnxruntime", precision=precision, threads=2, int8={"calibration": calibration})
+        two = backend("onnxruntime", precision=precision, threads=2, instances=2, int8={"calibration": calibration})
+        single, shared = one.prepare_images(detector), two.prepare_images(detector)
+        assert shared.threads == 2 and len(two.prepare(detector).sessions) == 2
+        np.testing.assert_allclose(shared(crops), single(crops), atol=1e-4)
+        np.testing.assert_allclose(shared(crops[:1]), single(crops[:1]), atol=1e-4)
+    with pytest.raises(ConfigError, match="instances=0: expected an integer >= 1"):
+        backend("onnxruntime", instances=0)
 
 
 def test_unknown_precision_is_refused_with_the_choices() -> None:

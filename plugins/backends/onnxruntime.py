@@ -7,6 +7,7 @@ session takes the uint8 crops and normalises them in the graph.
 from __future__ import annotations
 
 import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
@@ -17,6 +18,7 @@ import torch
 from torch import nn
 
 from benchbench.core.config import build_plugin
+from benchbench.core.ranges import ConfigProblem, at_least, found
 from benchbench.core.contracts import (Backend, BackendUnavailable, Dataset, ImagePredictor, LearnedDetector, PluginConfig,
                                        Predictor)
 from benchbench.deploy.deconv import rewrite_transposed_convs
@@ -60,18 +62,25 @@ class Int8Config:
 
 class OrtPredictor:
     """The graph's input (float32 N×3×H×W, or uint8 N×H×W×3 crops for an ImageInput export) -> float32 N×3×2 points
-    through one ONNX Runtime session."""
+    through ONNX Runtime sessions: one, or several side by side that share a batch between them."""
 
-    def __init__(self, session: Any, threads: int, model: Path) -> None:
-        self.session = session
+    def __init__(self, sessions: Sequence[Any], threads: int, model: Path) -> None:
+        self.sessions = list(sessions)
+        self.session = self.sessions[0]
         self.threads = threads
         self.model = model
-        self.providers = tuple(session.get_providers())
-        self.dtype = np.uint8 if session.get_inputs()[0].type == "tensor(uint8)" else np.float32
+        self.providers = tuple(self.session.get_providers())
+        self.dtype = np.uint8 if self.session.get_inputs()[0].type == "tensor(uint8)" else np.float32
+        # ONNX Runtime releases the GIL while it runs, so threads here run the sessions in parallel
+        self._pool = ThreadPoolExecutor(len(self.sessions)) if len(self.sessions) > 1 else None
 
     def __call__(self, inputs: np.ndarray) -> np.ndarray:
         batch = np.ascontiguousarray(inputs, dtype=self.dtype)
-        return self.session.run(None, {INPUT_NAME: batch})[0]
+        if self._pool is None or len(batch) < 2:
+            return self.session.run(None, {INPUT_NAME: batch})[0]
+        parts = np.array_split(batch, min(len(self.sessions), len(batch)))
+        runs = self._pool.map(lambda job: job[0].run(None, {INPUT_NAME: job[1]})[0], zip(self.sessions, parts))
+        return np.concatenate(list(runs))
 
 
 def resolved_threads(threads: int) -> int:
@@ -144,12 +153,22 @@ class OnnxRuntimeBackend(Backend):
         """disable, basic, extended or all (all adds the NCHWc layout transforms of the CPU provider)."""
         spinning: bool = True
         """Let idle worker threads spin for the next call (lower latency, busier cores)."""
+        instances: int = 1
+        """Sessions side by side, each on threads/instances intra-op threads, that split a batch between them:
+        more images per second at batch 16 where one session's threads scale short of their number (2 on
+        two cores: about 1.15× a session of 2 threads), at the cost of a single image's latency, which then
+        runs on one instance's threads."""
         deconv_as_conv: bool = True
         """Export transposed convs as phase convs + depth-to-space (benchbench.deploy.deconv), batch norm, ReLU and
         a following 1×1 heatmap layer folded in: the same function and true MACs, faster in fp32, and int8 then
         covers the decoder (the CPU provider has no int8 transposed conv). False exports the network as it is."""
         opset: int = DEFAULT_OPSET
         int8: Int8Config = field(default_factory=Int8Config)
+
+        def check(self) -> list[ConfigProblem]:
+            """Threads of 0 (one per core) or more, at least one instance."""
+            return [*super().check(), *found(at_least("threads", self.threads, 0, integer=True),
+                                             at_least("instances", self.instances, 1, integer=True))]
 
     def prepare(self, detector: LearnedDetector) -> Predictor:
         """An ONNX Runtime CPU session of the detector's exported (and for int8, quantised) network."""
@@ -182,5 +201,7 @@ class OnnxRuntimeBackend(Backend):
         if config.precision == "int8":
             model = int8_model(detector, model, config.int8, activation="uint8", symmetric=False, preprocess=preprocess)
         threads = resolved_threads(config.threads)
-        options = session_options(threads, config.execution_mode, config.graph_optimization, config.spinning)
-        return OrtPredictor(create_session(model, options, ["CPUExecutionProvider"]), threads, model)
+        each = max(1, threads // config.instances)
+        options = session_options(each, config.execution_mode, config.graph_optimization, config.spinning)
+        sessions = [create_session(model, options, ["CPUExecutionProvider"]) for _ in range(config.instances)]
+        return OrtPredictor(sessions, each * config.instances, model)
