@@ -191,7 +191,7 @@ def test_onnxruntime_int8_of_the_rewritten_decoder_has_integer_convs_only(labelm
     detector = tiny_detector(seed=14)
     calibration = {"dataset": {"name": "labelme", "root": str(labelme_root), "split": "train"}, "images": 2}
     predict = backend("onnxruntime", precision="int8",
-                      int8={"format": "qoperator", "calibration": calibration}).prepare(detector)
+                      int8={"format": "qoperator", "min_macs_share": 0.0, "calibration": calibration}).prepare(detector)
     graph = onnx.load(str(predict.model)).graph
     ops = [node.op_type for node in graph.node]
     # the 1×1 heatmap layer runs on each of the four phases before they are interleaved, and the
