@@ -175,23 +175,50 @@ def test_generation_is_deterministic_and_cached(tmp_path: Path) -> None:
 def test_full_frames_are_generated_apart_from_the_crops_when_asked_for(tmp_path: Path) -> None:
     spec = StillsSpec(n_scenes=2, seed=5)
     crops = generate_stills(spec, tmp_path, workers=1, progress=False)
-    assert not list(crops.glob("images/*full/*.png"))
+    assert not list(crops.glob("*/images/*full/*.png"))
     full = generate_stills(spec, tmp_path, workers=1, progress=False, kind="full")
     assert full == crops.with_name(crops.name + "-full")
-    assert len(list(full.glob("images/*full/*.png"))) == 2 and not list(full.glob("images/*256/*.png"))
+    assert len(list(full.glob("*/images/*full/*.png"))) == 2 and not list(full.glob("*/images/*256/*.png"))
+
+
+def test_a_run_generates_only_the_split_it_reads(tmp_path: Path) -> None:
+    spec = StillsSpec(n_scenes=6, seed=5)
+    test = build_plugin("dataset", {"name": "synthetic_stills", "n_scenes": 6, "seed": 5, "split": "test",
+                                    "cache_dir": str(tmp_path / "one"), "workers": 1})
+    root = spec.folder(tmp_path / "one")
+    assert sorted(p.name for p in root.iterdir() if p.is_dir()) == ["test"]
+    assert len(test) == crop_splits(spec).count("test") == 6
+    # the same crops, byte for byte, as a generation of every split writes
+    whole = generate_stills(spec, tmp_path / "all", workers=1, progress=False)
+    for image in (root / "test").rglob("*.png"):
+        assert image.read_bytes() == (whole / image.relative_to(root)).read_bytes()
+    assert sorted(p.name for p in whole.iterdir() if p.is_dir()) == ["test", "train", "val"]
+
+
+def test_a_set_generated_as_one_folder_is_replaced_by_split_folders(tmp_path: Path) -> None:
+    spec = StillsSpec(n_scenes=2, seed=5)
+    root = spec.folder(tmp_path)
+    (root / "images" / "train256").mkdir(parents=True)
+    (root / "manifest.json").write_text("{}")
+    generate_stills(spec, tmp_path, workers=1, progress=False, splits=["val"])
+    assert not (root / "images").exists() and not (root / "manifest.json").exists()
+    assert (root / "val" / "manifest.json").is_file()
+    with pytest.raises(ValueError, match="unknown split 'dev'"):
+        generate_stills(spec, tmp_path, workers=1, progress=False, splits=["dev"])
 
 
 def test_an_edited_or_truncated_cache_is_generated_again(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     spec = StillsSpec(n_scenes=2, seed=5)
-    folder = generate_stills(spec, tmp_path, workers=1, progress=False)
-    image = sorted(folder.rglob("*.png"))[0]
+    root = generate_stills(spec, tmp_path, workers=1, progress=False)
+    image = sorted(root.rglob("*.png"))[0]
+    folder = image.parents[2]  # the image's split, a cached folder of its own
     label = sorted((folder / "labels").rglob("*.json"))[0]
     good_image, good_label = image.read_bytes(), label.read_bytes()
     stale = folder.with_name(folder.name + ".tmp-99999")  # left by a killed generation
     (stale / "images").mkdir(parents=True)
 
     image.write_bytes(good_image[: len(good_image) // 2])
-    assert generate_stills(spec, tmp_path, workers=1, progress=False) == folder
+    assert generate_stills(spec, tmp_path, workers=1, progress=False) == root
     assert image.read_bytes() == good_image and not stale.exists()
     assert f"{image} has {len(good_image) // 2} bytes" in capsys.readouterr().err
 
@@ -246,4 +273,4 @@ def test_a_script_without_a_main_guard_fails_with_the_fix_instead_of_hanging(tmp
     result = run_script(tmp_path, guard="")
     assert result.returncode != 0
     assert 'if __name__ == "__main__":' in result.stderr and "worker process died" in result.stderr
-    assert not StillsSpec(n_scenes=2, seed=9).folder(tmp_path / "cache").exists()
+    assert not list(StillsSpec(n_scenes=2, seed=9).folder(tmp_path / "cache").rglob("manifest.json"))

@@ -13,7 +13,7 @@ from benchbench.core.paths import cache_dir
 from benchbench.data.pictures import contact_sheet, write_clip, write_sheet
 from benchbench.data.synthetic.params import BACKGROUNDS
 from benchbench.data.synthetic.sequences import SEQUENCES
-from benchbench.data.synthetic.stills import StillsSpec, generate_stills
+from benchbench.data.synthetic.stills import SPLITS, StillsSpec, generate_stills
 
 
 def _generate(args: argparse.Namespace) -> int:
@@ -23,7 +23,7 @@ def _generate(args: argparse.Namespace) -> int:
         seed=args.seed, mm_per_px_min=args.mm_per_px[0], mm_per_px_max=args.mm_per_px[1],
         backgrounds=list(args.backgrounds),
     )
-    folder = generate_stills(spec, args.cache_dir, args.workers, kind=args.kind)
+    folder = generate_stills(spec, args.cache_dir, args.workers, kind=args.kind, splits=args.split or SPLITS)
     print(folder)
     return 0
 
@@ -66,7 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
     gen = commands.add_parser(
         "generate", help="render the synthetic stills (full frames + RoI crops, LabelMe layout) into the cache",
-        description="Render the synthetic stills into <cache>/synthetic/stills-<hash>/ (reused if present).",
+        description="Render the synthetic stills into <cache>/synthetic/stills-<hash>/<split>/ (reused if present).",
     )
     gen.add_argument("--n-scenes", type=int, default=767, help="scenes (full frames); default 767 as the paper")
     gen.add_argument("--crops-per-scene", type=int, default=5, help="256×256 RoI crops per scene (default 5)")
@@ -78,6 +78,8 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--workers", type=int, default=0, help="processes (0: one per core)")
     gen.add_argument("--kind", default="crop", choices=["crop", "full"],
                      help="crop: the 256×256 RoI crops (default); full: the scenes' full frames, a folder of their own")
+    gen.add_argument("--split", action="append", choices=list(SPLITS),
+                     help="a split to generate (repeatable; default: all three)")
     gen.set_defaults(func=_generate)
 
     sheet = commands.add_parser(

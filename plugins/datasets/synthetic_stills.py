@@ -15,8 +15,8 @@ from benchbench_plugins.datasets.labelme import LabelMeStills
 class SyntheticStills(Dataset):
     """256×256 RoI crops (kind=crop) or 1920×1080 full frames (kind=full) of generated scenes.
 
-    Generated once per parameter set into <cache>/synthetic/stills-<hash>/ in the paper's
-    LabelMe layout, then read like any user's LabelMe folder.
+    Generated once per parameter set and split into <cache>/synthetic/stills-<hash>/<split>/ in the
+    paper's LabelMe layout (only the split a run reads), then read like any user's LabelMe folder.
     """
 
     @dataclass
@@ -55,10 +55,12 @@ class SyntheticStills(Dataset):
         cache = config.cache_dir or None
         self.root = (
             generate_swing(self.spec, config.split, config.swing_shifts, cache, config.workers) if config.swing_shifts
-            else generate_stills(self.spec, cache, config.workers, kind=config.kind)
+            else generate_stills(self.spec, cache, config.workers, kind=config.kind, splits=[config.split])
         )
+        # a stills folder holds each split in a LabelMe folder of its own; a swing folder is one
+        split_root = self.root if config.swing_shifts else self.root / config.split
         reader_config = LabelMeStills.Config(
-            name="labelme", root=str(self.root), split=config.split,
+            name="labelme", root=str(split_root), split=config.split,
             suffix="256" if config.kind == "crop" else "full",
         )
         self._reader = LabelMeStills(reader_config, check_images=False)

@@ -7,15 +7,16 @@ generated the first time `kind=full` asks for them.
 
 from __future__ import annotations
 
+import shutil
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 from tqdm import tqdm
 
 from benchbench.core import paths
-from benchbench.data.cache import cached_folder, params_hash
+from benchbench.data.cache import MANIFEST, META, cached_folder, generation_lock, params_hash
 from benchbench.data.labelme import write_sample
 from benchbench.data.synthetic.crops import centred_box, crop_boxes
 from benchbench.data.synthetic.params import BACKGROUNDS
@@ -86,8 +87,10 @@ def scene_info(spec: StillsSpec, index: int, scene: Scene) -> dict[str, Any]:
     return {"mm_per_px": lateral_mm_per_px(scene), "scene": index, "background": scene.params.background, "seed": spec.seed}
 
 
-def render_scene(spec: StillsSpec, index: int, root: Path, splits: list[str], kind: str = "crop") -> int:
-    """Render and write one scene's crops, or (kind='full') its full frame with its RoI box; returns images written."""
+def render_scene(spec: StillsSpec, index: int, root: Path, splits: list[str], kind: str = "crop",
+                 split: str | None = None) -> int:
+    """Render and write one scene's crops (of `split` only, if given), or (kind='full') its full frame with its
+    RoI box; returns images written."""
     rng = scene_rng(spec, index)
     params = sample_scene(rng, (spec.mm_per_px_min, spec.mm_per_px_max), tuple(spec.backgrounds))
     scene = build_scene(params)
@@ -102,34 +105,74 @@ def render_scene(spec: StillsSpec, index: int, root: Path, splits: list[str], ki
                      {**info, "roi_box": list(roi)}, suffix="full")
         return 1
     mine = scene_crop_splits(spec, index, splits)
+    written = 0
+    # every box is drawn, the split's or not, so that each crop's box is the same whatever is generated
     for k, box in enumerate(crop_boxes(keypoints, spec.crops_per_scene, rng, frame)):
+        if split is not None and mine[k] != split:
+            continue
         crop = render(scene, window=box)
         write_sample(root, mine[k], f"{stem}_crop{k}", crop, crop_offset(keypoints, box[:2]),
                      {**info, "roi_box": list(box), "crop": k})
-    return len(mine)
+        written += 1
+    return written
 
 
-def _work(job: tuple[StillsSpec, int, Path, list[str], str]) -> int:
+def _work(job: tuple[StillsSpec, int, Path, list[str], str, str]) -> int:
     """Pool entry point: one scene."""
     return render_scene(*job)
 
 
+def split_scenes(spec: StillsSpec, splits: list[str], kind: str, split: str) -> list[int]:
+    """The scenes with images in `split`: with one of its crops, or (kind='full') whose full frame it holds."""
+    if kind == "full":
+        return [i for i in range(spec.n_scenes) if scene_split(spec, i, splits) == split]
+    return [i for i in range(spec.n_scenes) if split in scene_crop_splits(spec, i, splits)]
+
+
+WHOLE_SET_FILES: tuple[str, ...] = ("images", "labels", MANIFEST, META)
+"""What a folder generated before splits were cached apart held at its top."""
+
+
+def drop_whole_set_layout(root: Path) -> None:
+    """Remove the files of a set generated as one folder (all splits under one manifest) from root."""
+    if not any((root / name).exists() for name in WHOLE_SET_FILES):
+        return
+    with generation_lock(root):
+        for name in WHOLE_SET_FILES:
+            path = root / name
+            if path.is_dir():
+                shutil.rmtree(path)
+            elif path.exists():
+                path.unlink()
+
+
 def generate_stills(spec: StillsSpec, cache_dir: str | Path | None = None, workers: int = 0,
-                    progress: bool = True, kind: str = "crop") -> Path:
-    """The folder of the crops of `spec` (or of its full frames, kind='full'), generated first unless cached."""
-    splits = crop_splits(spec)
+                    progress: bool = True, kind: str = "crop", splits: Sequence[str] = SPLITS) -> Path:
+    """The folder of the crops of `spec` (or of its full frames, kind='full'), with each of `splits` generated
+    first unless cached.
 
-    def fill(tmp: Path) -> dict[str, Any]:
-        jobs = [(spec, i, tmp, splits, kind) for i in range(spec.n_scenes)]
-        total = spec.n_scenes * (spec.crops_per_scene if kind == "crop" else 1)
-        bar = tqdm(total=total, desc=f"synthetic stills ({kind})", unit=kind, disable=not progress)
-        # a scene is a fraction of a second of work: handed out one at a time, they keep every worker
-        # busy to the end, even a few scenes on many cores
-        for done in render_parallel(_work, jobs, workers, chunksize=1):
-            bar.update(done)
-        bar.close()
-        scene_splits = splits if kind == "crop" else [scene_split(spec, i, splits) for i in range(spec.n_scenes)]
-        return {"spec": spec.key(), "kind": f"synthetic_stills_{kind}",
-                "counts": {s: scene_splits.count(s) for s in SPLITS}}
+    Each split is a cached folder of its own, <folder>/<split>/ in the LabelMe layout, so a run on the
+    test split generates the test scenes alone (a fifth of the default set) and trusts nothing else.
+    """
+    unknown = [s for s in splits if s not in SPLITS]
+    if unknown:
+        raise ValueError(f"unknown split {unknown[0]!r}; expected one of {', '.join(SPLITS)}")
+    assignment = crop_splits(spec)
+    root = spec.folder(cache_dir, kind)
+    drop_whole_set_layout(root)
+    for split in splits:
+        scenes = split_scenes(spec, assignment, kind, split)
 
-    return cached_folder(spec.folder(cache_dir, kind), fill)
+        def fill(tmp: Path, split: str = split, scenes: list[int] = scenes) -> dict[str, Any]:
+            jobs = [(spec, i, tmp, assignment, kind, split) for i in scenes]
+            total = assignment.count(split) if kind == "crop" else len(scenes)
+            bar = tqdm(total=total, desc=f"synthetic stills ({kind}, {split})", unit=kind, disable=not progress)
+            # a scene is a fraction of a second of work: handed out one at a time, they keep every worker
+            # busy to the end, even a few scenes on many cores
+            for done in render_parallel(_work, jobs, workers, chunksize=1):
+                bar.update(done)
+            bar.close()
+            return {"spec": spec.key(), "kind": f"synthetic_stills_{kind}", "split": split, "counts": {split: total}}
+
+        cached_folder(root / split, fill)
+    return root
