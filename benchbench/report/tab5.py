@@ -43,8 +43,13 @@ def backend_variant(frame: pd.DataFrame) -> pd.Series:
     for _, rows in frame.groupby(base, sort=False):
         varying = [c for c in options if rows[c].astype(object).map(repr).nunique() > 1]
         for index in rows.index:
-            labels[index] += "".join(f" {c.removeprefix('cfg.backend.')}={rows.at[index, c]}" for c in varying)
+            labels[index] += "".join(f" {c.removeprefix('cfg.backend.')}={option_text(rows.at[index, c])}" for c in varying)
     return labels
+
+
+def option_text(value: object) -> str:
+    """An option's value as written in a config: 2, not the 2.0 a column of numbers and gaps holds."""
+    return str(int(value)) if isinstance(value, float) and value.is_integer() else str(value)
 
 
 def fps_values(frame: pd.DataFrame, fps: str) -> pd.Series:
