@@ -31,6 +31,7 @@ from benchbench.core.contracts import ImagePredictor, LearnedDetector, Sample, S
 from benchbench.data.camera import I420Frame
 from benchbench.run.pipeline import Loop
 
+from support.image_predictors import image_predictors
 from support.tiny_detectors import lightpointnet_detector, sketches  # noqa: E402
 
 CAMERA_FPS = 30.0
@@ -72,13 +73,7 @@ def detector(tmp_path_factory: pytest.TempPathFactory):
 @pytest.fixture(scope="module")
 def predictors(detector, labelme_root: Path) -> dict[str, ImagePredictor]:
     """Every backend variant's image path prepared once (int8 calibrated on the LabelMe training images)."""
-    calibration = {"dataset": {"name": "labelme", "root": str(labelme_root), "split": "train"}, "images": 4}
-    built = {}
-    for label, options in BACKENDS.items():
-        if options.get("precision") == "int8":
-            options = {**options, "int8": {"calibration": calibration}}
-        built[label] = build_plugin("backend", options).prepare_images(detector)
-    return built
+    return image_predictors(detector, BACKENDS, labelme_root)
 
 
 class Camera:

@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from benchbench.core.config import build_plugin
 from benchbench.core.contracts import ImagePredictor
 
+from support.image_predictors import image_predictors
 from support.tiny_detectors import lightpointnet_detector, sketches
 
 BATCH = 16
@@ -40,14 +40,7 @@ def predictors(tmp_path_factory: pytest.TempPathFactory, labelme_root: Path) -> 
     folder = tmp_path_factory.mktemp("throughput")
     mp = pytest.MonkeyPatch()
     mp.setenv("BENCHBENCH_CACHE", str(folder / "cache"))
-    detector = lightpointnet_detector(folder)
-    calibration = {"dataset": {"name": "labelme", "root": str(labelme_root), "split": "train"}, "images": 4}
-    built = {}
-    for label, options in VARIANTS.items():
-        if options.get("precision") == "int8":
-            options = {**options, "int8": {"calibration": calibration}}
-        built[label] = build_plugin("backend", options).prepare_images(detector)
-    yield built
+    yield image_predictors(lightpointnet_detector(folder), VARIANTS, labelme_root)
     mp.undo()
 
 
