@@ -56,6 +56,18 @@ def test_pixel_displacement_follows_the_true_one() -> None:
     np.testing.assert_allclose(from_pixels - from_pixels[0], truth - truth[0], atol=0.6)
 
 
+def test_the_wheel_point_moves_p_w_and_d_alone() -> None:
+    """wheel_point=inner_face: the same frames and RoI; P_w and D 7 mm over on the inner face, ΔD the same."""
+    tip = plan_sequence(SequencesSpec(frames_limit=12), "Italy_curve")
+    inner = plan_sequence(SequencesSpec(frames_limit=12, wheel_point="inner_face"), "Italy_curve")
+    assert inner.roi_box == tip.roi_box
+    np.testing.assert_array_equal(inner.render(5), tip.render(5))
+    for i in (0, 6, 11):
+        assert inner.displacement_mm(i) == pytest.approx(tip.displacement_mm(i) - 7.0)
+        np.testing.assert_array_equal(inner.keypoints(i)[1:], tip.keypoints(i)[1:])
+        assert displacement_mm(inner.keypoints(i), inner.mm_per_px) == pytest.approx(inner.displacement_mm(i), abs=2.5)
+
+
 def test_motion_blur_grows_with_speed() -> None:
     fast = plan_sequence(SequencesSpec(frames_limit=30), "Italy2_highspeed")
     slow = plan_sequence(SequencesSpec(frames_limit=30), "Italy_curve")

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from benchbench.core.config import build_plugin
-from benchbench.data.synthetic.geometry import FLANGE_TIP_OFFSET_MM, keypoints_3d, wheel_inner_face_x
+from benchbench.data.synthetic.geometry import WHEEL_POINTS, keypoints_3d, wheel_inner_face_x, wheel_point_offset
 from benchbench.data.synthetic.params import BACKGROUNDS
 from benchbench.data.synthetic.sampling import sample_scene
 from benchbench.data.synthetic.render import frame_keypoints, lateral_mm_per_px, render
@@ -52,28 +52,35 @@ def test_paper_split_counts() -> None:
     assert not any({"train", "test"} <= s for s in per_scene)
 
 
-def test_points_follow_the_scene_geometry(scenes: list) -> None:
+@pytest.mark.parametrize("wheel_point", WHEEL_POINTS)
+def test_points_follow_the_scene_geometry(scenes: list, wheel_point: str) -> None:
     for scene in scenes:
         p = scene.params
-        points = frame_keypoints(scene)
-        np.testing.assert_allclose(points, scene.camera.project(keypoints_3d(p.rail, p.wheel)), atol=1e-3)
+        points = frame_keypoints(scene, wheel_point=wheel_point)
+        world = keypoints_3d(p.rail, p.wheel, wheel_point=wheel_point)
+        np.testing.assert_allclose(points, scene.camera.project(world), atol=1e-3)
+        # P_w lies on the wheel's surface in the points' cross-section, on the circle of its profile vertex
+        radius = np.hypot(world[0, 1] - p.wheel.radius, world[0, 2])
+        assert radius - p.wheel.radius == pytest.approx(dict(flange_tip=p.wheel.flange_height,
+                                                             inner_face=p.wheel.flange_height - 6.0)[wheel_point])
         # the rail head width and the flange position come back in mm through mm_per_px
         scale = lateral_mm_per_px(scene)
         assert scale == pytest.approx(p.camera.mm_per_px, rel=0.1)
         # perspective: the camera sees the rail head obliquely, so its far edge is foreshortened
         width_mm = (points[2, 0] - points[1, 0]) * scale
         assert width_mm == pytest.approx(p.rail.head_width, rel=0.1)
-        expected_d = wheel_inner_face_x(p.wheel) + FLANGE_TIP_OFFSET_MM
+        expected_d = wheel_inner_face_x(p.wheel) + wheel_point_offset(p.wheel, wheel_point)
         assert displacement_mm(points, scale) == pytest.approx(expected_d, abs=2.5)
 
 
-def test_points_sit_on_wheel_and_rail_edges(scenes: list) -> None:
+@pytest.mark.parametrize("wheel_point", WHEEL_POINTS)
+def test_points_sit_on_wheel_and_rail_edges(scenes: list, wheel_point: str) -> None:
     """Across P_w the image changes from flange to what lies beside it: it sits on an edge."""
     for scene in scenes:
         image = cv2.cvtColor(render(scene), cv2.COLOR_RGB2GRAY).astype(np.float32)
         gradient = cv2.magnitude(cv2.Sobel(image, cv2.CV_32F, 1, 0, ksize=3), cv2.Sobel(image, cv2.CV_32F, 0, 1, ksize=3))
         typical = float(np.median(gradient))
-        x, y = np.round(frame_keypoints(scene)[0]).astype(int)
+        x, y = np.round(frame_keypoints(scene, wheel_point=wheel_point)[0]).astype(int)
         # 1.5×: dark steel over a rusty rail web in a dim scene is a weak edge, but an edge
         assert gradient[y - 3:y + 4, x - 3:x + 4].max() > 1.5 * typical
 
@@ -155,6 +162,21 @@ def test_points_are_not_marked_by_a_texture(stills: dict) -> None:
         y, x = np.unravel_index(np.argmin(score), score.shape)
         hits += np.hypot(x + 4 - sample.keypoints[0, 0], y + 4 - sample.keypoints[0, 1]) < 5
     assert hits / len(stills["test"]) < 0.3
+
+
+def test_the_wheel_point_moves_p_w_alone_on_the_same_images(stills: dict, cache: Path) -> None:
+    """wheel_point=inner_face: the crops of the default set, P_r1 and P_r2 as they were, P_w on the inner face."""
+    config = {"name": "synthetic_stills", "n_scenes": N_SCENES, "split": "test", "cache_dir": str(cache), "workers": 2}
+    inner = list(build_plugin("dataset", {**config, "wheel_point": "inner_face"}))
+    tip = stills["test"]
+    assert [s.meta.roi_box for s in inner] == [s.meta.roi_box for s in tip]
+    for a, b in zip(inner, tip):
+        np.testing.assert_array_equal(a.image, b.image)
+        np.testing.assert_array_equal(a.keypoints[1:], b.keypoints[1:])
+        # the inner face lies 7 mm on the gauge side of the tip: some 7–12 px left of it at 0.6–1 mm/px
+        assert 5.0 < (b.keypoints[0, 0] - a.keypoints[0, 0]) * b.meta.mm_per_px < 9.0
+    # a parameter left at its default keeps the folders of the sets made before it existed
+    assert "wheel_point" not in StillsSpec().key() and StillsSpec(wheel_point="inner_face").key()["wheel_point"] == "inner_face"
 
 
 def test_generation_is_deterministic_and_cached(tmp_path: Path) -> None:

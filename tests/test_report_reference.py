@@ -10,7 +10,8 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from benchbench.report.reference import reference_dir
+from benchbench.report.reference import reference_dir, same_data
+from benchbench.report.tables import load_records
 from support.venvs import run_benchbench
 
 UNSHIPPED = ("poseresnet", "blazepose")
@@ -50,3 +51,16 @@ def test_detectors_without_weights_are_reported_by_their_reference_records(
     bare = run_benchbench(Path(sys.executable), str(out), "--no-figures", "--no-reference", cwd=tmp_path,
                           module="benchbench.report")
     assert bare.returncode == 2 and "no ok records among 2" in bare.stderr
+
+
+def test_a_record_from_before_an_option_existed_matches_its_default_only() -> None:
+    """The reference records hold no dataset.wheel_point: they ran on the flange tip, not on the inner face."""
+    reference = load_records([reference_dir()])
+    stills = reference[(reference["dataset"] == "synthetic_stills") & (reference["status"] == "ok")]
+    assert "cfg.dataset.wheel_point" not in stills.columns or stills["cfg.dataset.wheel_point"].isna().all()
+    run = stills.iloc[0].copy()
+    assert same_data(run, stills).iloc[0]
+    run["cfg.dataset.wheel_point"] = "flange_tip"
+    assert same_data(run, stills).iloc[0]
+    run["cfg.dataset.wheel_point"] = "inner_face"
+    assert not same_data(run, stills).any()

@@ -27,6 +27,15 @@ def params_hash(params: dict[str, Any]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+def without_defaults(key: dict[str, Any], **defaults: Any) -> dict[str, Any]:
+    """A cache key less the entries that equal the given defaults.
+
+    A generation parameter added later, left at its default, so keeps the folders of the sets made
+    before it existed.
+    """
+    return {k: v for k, v in key.items() if k not in defaults or v != defaults[k]}
+
+
 def write_manifest(folder: Path) -> None:
     """List every file under `folder` with its size, modification time and SHA-256 in its manifest."""
     entries = {}

@@ -39,6 +39,7 @@ from benchbench.metrics.sequence import sequence_metrics
 from benchbench.metrics.stills import stills_metrics
 from benchbench.nn.complexity import detector_complexity
 from benchbench.run.contracts_check import check_corrupted
+from benchbench.run.label_check import wheel_point_warning
 from benchbench.run.locks import KeyBusy, key_lock
 from benchbench.run.pipeline import Loop, WorldTime
 from benchbench.run.records import environment, find_ok_record, run_key, store_record
@@ -106,6 +107,9 @@ def run(cfg: DictConfig, run_dir: Path) -> dict[str, Any]:
         try:
             check_run_config(cfg, PIPELINE_AXES)
             stages = build_stages(cfg)
+            warning = wheel_point_warning(stages.detector, stages.dataset)
+            if warning:
+                record["warnings"] = [warning]
             fingerprints = stages.fingerprints()
             record["key"] = run_key(config, fingerprints)
             held.enter_context(key_lock(cfg.output.dir, record["key"]))

@@ -33,6 +33,7 @@ def format_summary(record: dict[str, Any]) -> str:
     lines = [f"run {record.get('key', '?')}: {axes}", f"  status: {status}"]
     if record.get("error"):
         lines.append(f"  error: {record['error']}")
+    lines.extend(f"  warning: {warning}" for warning in record.get("warnings", []))
     metrics = record.get("metrics", {})
     shown = [(name, metrics[name]) for name in HEADLINE_METRICS if name in metrics]
     width = max((len(name) for name, _ in shown), default=0)

@@ -8,6 +8,7 @@ from typing import Iterator
 from benchbench.core.contracts import Dataset, PluginConfig, Sample
 from benchbench.data.sequence_layout import scan_sequences, sequence_samples
 from benchbench.data.synthetic.sequence_gen import generate_sequence, sequences_root
+from benchbench.data.synthetic.geometry import DEFAULT_WHEEL_POINT, WHEEL_POINTS
 from benchbench.data.synthetic.sequences import SEQUENCES, SequencesSpec
 from benchbench.core.ranges import ConfigProblem, at_least, found, one_of, positive, positive_range
 from benchbench_plugins.datasets.labelled_sequences import sequence_problems
@@ -37,11 +38,15 @@ class SyntheticSequences(Dataset):
         """Empty: $BENCHBENCH_CACHE, else ~/.cache/benchbench."""
         workers: int = 0
         """Processes used to render (0: one per core)."""
+        wheel_point: str = DEFAULT_WHEEL_POINT
+        """Where P_w lies on the wheel: flange_tip (the paper's point) or inner_face (the corner of the
+        inner face and the flange); the frames are the same, the labels and D follow the point."""
 
         def check(self) -> list[ConfigProblem]:
             """A known kind, positive lengths, frame rate and scales (min <= max), workers >= 0."""
             return [*super().check(), *sequence_problems(self.kind, self.frames_limit), *found(
                 one_of("sequence", self.sequence, ("all", "", *SEQUENCES)),
+                one_of("wheel_point", self.wheel_point, tuple(WHEEL_POINTS)),
                 positive("length_scale", self.length_scale),
                 positive("fps", self.fps),
                 at_least("workers", self.workers, 0, integer=True),
@@ -53,7 +58,7 @@ class SyntheticSequences(Dataset):
         self.spec = SequencesSpec(
             names=names, length_scale=config.length_scale, frames_limit=config.frames_limit, fps=config.fps,
             seed=config.seed, mm_per_px_min=config.mm_per_px_min, mm_per_px_max=config.mm_per_px_max,
-            format=config.format,
+            format=config.format, wheel_point=config.wheel_point,
         )
         cache = config.cache_dir or None
         for name in names:

@@ -7,6 +7,7 @@ from typing import Iterator
 
 from benchbench.core.contracts import Dataset, PluginConfig, Sample
 from benchbench.core.ranges import ConfigProblem, at_least, found, one_of, positive_range
+from benchbench.data.synthetic.geometry import WHEEL_POINTS
 from benchbench.data.synthetic.stills import SPLITS, StillsSpec, generate_stills
 from benchbench.data.synthetic.swing import generate_swing
 from benchbench_plugins.datasets.labelme import LabelMeStills
@@ -37,11 +38,12 @@ class SyntheticStills(Dataset):
         images of one scene share meta.group, within which disp_gain is measured."""
 
         def check(self) -> list[ConfigProblem]:
-            """A known split and kind, scenes to render, a positive scale range, swing sets of >= 2 crops."""
+            """A known split, kind and wheel point, scenes to render, a positive scale range, swing sets of >= 2 crops."""
             swing = self.swing_shifts
             return [*super().check(), *found(
                 one_of("split", self.split, SPLITS),
                 one_of("kind", self.kind, ("crop", "full")),
+                one_of("wheel_point", self.wheel_point, tuple(WHEEL_POINTS)),
                 at_least("n_scenes", self.n_scenes, 1, integer=True),
                 at_least("crops_per_scene", self.crops_per_scene, 1, integer=True),
                 at_least("workers", self.workers, 0, integer=True),

@@ -16,6 +16,10 @@ WHEEL_WIDTH_MM = 135.0
 SLEEPER_SPACING_MM = 600.0
 FLANGE_TIP_OFFSET_MM = 7.0
 """Lateral offset of the flange tip (largest radius) from the wheel's inner face; see wheel_profile."""
+WHEEL_POINTS: dict[str, int] = {"flange_tip": 2, "inner_face": 0}
+"""Where P_w may lie on the wheel, as the wheel_profile vertex it is: the flange tip (the paper's point),
+or the corner of the inner face and the flange, on the steep side of the flange's outline."""
+DEFAULT_WHEEL_POINT = "flange_tip"
 
 
 def rail_profile(rail: RailParams) -> np.ndarray:
@@ -70,17 +74,27 @@ def reference_section_z(wheel: WheelParams) -> float:
     return -float(np.sqrt(tip**2 - (wheel.radius + REFERENCE_DEPTH_MM) ** 2))
 
 
-def keypoints_3d(rail: RailParams, wheel: WheelParams, wheel_dx: float = 0.0, wheel_dy: float = 0.0) -> np.ndarray:
+def wheel_point_offset(wheel: WheelParams, wheel_point: str = DEFAULT_WHEEL_POINT) -> float:
+    """Lateral offset (mm) of P_w from the wheel's inner face, for one of WHEEL_POINTS."""
+    return float(wheel_profile(wheel)[WHEEL_POINTS[wheel_point], 0])
+
+
+def keypoints_3d(rail: RailParams, wheel: WheelParams, wheel_dx: float = 0.0, wheel_dy: float = 0.0,
+                 wheel_point: str = DEFAULT_WHEEL_POINT) -> np.ndarray:
     """P_w, P_r1, P_r2 (3, 3) in world mm, in the cross-section at reference_section_z.
 
     P_r1: gauge face of the rail head, 14 mm below the top; P_r2: the field face at that height;
-    P_w: the flange tip at the same height, fixed on the wheel, so it follows the wheel's lateral
-    shift `wheel_dx` and its bounce `wheel_dy`.
+    P_w: the flange tip at the same height (or, by `wheel_point`, another vertex of the wheel profile
+    in that section), fixed on the wheel, so it follows the wheel's lateral shift `wheel_dx` and its
+    bounce `wheel_dy`.
     """
     y = -REFERENCE_DEPTH_MM
     z = reference_section_z(wheel)
+    height = wheel_profile(wheel)[WHEEL_POINTS[wheel_point], 1]
+    # the flange tip is at y exactly; another profile vertex is on its circle through the same section
+    wheel_y = y if wheel_point == DEFAULT_WHEEL_POINT else wheel.radius - float(np.sqrt((wheel.radius + height) ** 2 - z**2))
     return np.array([
-        (wheel_inner_face_x(wheel) + FLANGE_TIP_OFFSET_MM + wheel_dx, y + wheel_dy, z),
+        (wheel_inner_face_x(wheel) + wheel_point_offset(wheel, wheel_point) + wheel_dx, wheel_y + wheel_dy, z),
         (0.0, y, z),
         (rail.head_width, y, z),
     ])

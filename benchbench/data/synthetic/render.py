@@ -12,7 +12,7 @@ import numpy as np
 
 from benchbench.data.synthetic.camera import Camera, clip_near
 from benchbench.data.synthetic.geometry import (
-    RAIL_HEIGHT_MM, SLEEPER_SPACING_MM, keypoints_3d, wheel_inner_face_x, wheel_profile,
+    DEFAULT_WHEEL_POINT, RAIL_HEIGHT_MM, SLEEPER_SPACING_MM, keypoints_3d, wheel_inner_face_x, wheel_profile,
 )
 from benchbench.data.synthetic.scene import NOISE_SCALE, Pose, RailInstance, Scene, Tuft
 
@@ -45,10 +45,10 @@ def pose_camera(scene: Scene, pose: Pose) -> Camera:
     return Camera(K=base.K, R=_rotation(pose.camera_tilt) @ base.R, C=base.C + shift, width=base.width, height=base.height)
 
 
-def frame_keypoints(scene: Scene, pose: Pose | None = None) -> np.ndarray:
+def frame_keypoints(scene: Scene, pose: Pose | None = None, wheel_point: str = DEFAULT_WHEEL_POINT) -> np.ndarray:
     """Exact P_w, P_r1, P_r2 (3, 2) float32 in full-frame pixels for a pose."""
     pose = pose or Pose()
-    points = keypoints_3d(scene.params.rail, scene.params.wheel, pose.wheel_dx, pose.wheel_dy)
+    points = keypoints_3d(scene.params.rail, scene.params.wheel, pose.wheel_dx, pose.wheel_dy, wheel_point)
     return pose_camera(scene, pose).project(points).astype(np.float32)
 
 

@@ -9,7 +9,8 @@ import numpy as np
 from tqdm import tqdm
 
 from benchbench.core import paths
-from benchbench.data.cache import cached_folder, params_hash
+from benchbench.data.cache import cached_folder, params_hash, without_defaults
+from benchbench.data.synthetic.geometry import DEFAULT_WHEEL_POINT
 from benchbench.data.sequence_layout import SequenceWriter, gt_row
 from benchbench.data.synthetic.sequences import SequencePlan, SequencesSpec, plan_sequence
 from benchbench.data.workers import render_parallel
@@ -22,7 +23,7 @@ _plans: dict[tuple, SequencePlan] = {}
 
 def sequences_root(spec: SequencesSpec, cache_dir: str | Path | None = None) -> Path:
     """The cache folder holding one subfolder per named sequence of this spec."""
-    key = {**dataclasses.asdict(spec), "version": GENERATOR_VERSION}
+    key = without_defaults({**dataclasses.asdict(spec), "version": GENERATOR_VERSION}, wheel_point=DEFAULT_WHEEL_POINT)
     key.pop("names")
     return paths.cache_dir(cache_dir) / "synthetic" / f"sequences-{params_hash(key)}"
 

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from benchbench.data.synthetic.crops import centred_box
-from benchbench.data.synthetic.geometry import FLANGE_TIP_OFFSET_MM, reference_section_z, wheel_inner_face_x
+from benchbench.data.synthetic.geometry import DEFAULT_WHEEL_POINT, reference_section_z, wheel_inner_face_x, wheel_point_offset
 from benchbench.data.synthetic.params import SceneParams
 from benchbench.data.synthetic.render import frame_keypoints, lateral_mm_per_px, render
 from benchbench.data.synthetic.sampling import sample_scene
@@ -73,6 +73,8 @@ class SequencesSpec:
     mm_per_px_max: float = 1.0
     format: str = "video"
     """video (mp4v) or png (one PNG per frame)."""
+    wheel_point: str = DEFAULT_WHEEL_POINT
+    """Where P_w lies on the wheel (geometry.WHEEL_POINTS); the frames do not depend on it."""
 
     def frames(self, name: str) -> int:
         """Number of frames of one named sequence."""
@@ -158,9 +160,10 @@ class SequencePlan:
             track_mm=track, blur_mm=float(m.blur_mm[frame]), light=float(m.light[frame]), occluders=occluders,
         )
 
-    def keypoints(self, frame: int) -> np.ndarray:
-        """Exact P_w, P_r1, P_r2 (3, 2) in full-frame pixels."""
-        return frame_keypoints(self.scene(self.params.background), self.pose(frame, with_occluders=False))
+    def keypoints(self, frame: int, wheel_point: str | None = None) -> np.ndarray:
+        """Exact P_w, P_r1, P_r2 (3, 2) in full-frame pixels, P_w where the spec (or `wheel_point`) puts it."""
+        return frame_keypoints(self.scene(self.params.background), self.pose(frame, with_occluders=False),
+                               wheel_point or self.spec.wheel_point)
 
     def render(self, frame: int) -> np.ndarray:
         """The full 1920×1080 RGB frame."""
@@ -175,11 +178,13 @@ class SequencePlan:
     def roi_box(self) -> tuple[int, int, int, int]:
         """The sequence's RoI: 256×256 around the first frame's points (what calibration finds)."""
         cam = self.params.camera
-        return centred_box(self.keypoints(0), (cam.width, cam.height))
+        # around the flange tip's points whatever P_w is, so every choice of P_w crops the same images
+        return centred_box(self.keypoints(0, DEFAULT_WHEEL_POINT), (cam.width, cam.height))
 
     def displacement_mm(self, frame: int) -> float:
         """True lateral displacement D = X(P_w) − X(P_r1) in mm."""
-        return wheel_inner_face_x(self.params.wheel) + FLANGE_TIP_OFFSET_MM + float(self.motion.wheel_dx[frame])
+        wheel = self.params.wheel
+        return wheel_inner_face_x(wheel) + wheel_point_offset(wheel, self.spec.wheel_point) + float(self.motion.wheel_dx[frame])
 
     def meta(self) -> dict[str, Any]:
         """The sequence's meta.json content."""

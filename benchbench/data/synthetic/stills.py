@@ -16,9 +16,10 @@ import numpy as np
 from tqdm import tqdm
 
 from benchbench.core import paths
-from benchbench.data.cache import MANIFEST, META, cached_folder, generation_lock, params_hash
+from benchbench.data.cache import MANIFEST, META, cached_folder, generation_lock, params_hash, without_defaults
 from benchbench.data.labelme import write_sample
 from benchbench.data.synthetic.crops import centred_box, crop_boxes
+from benchbench.data.synthetic.geometry import DEFAULT_WHEEL_POINT
 from benchbench.data.synthetic.params import BACKGROUNDS
 from benchbench.data.synthetic.sampling import sample_scene
 from benchbench.data.synthetic.render import frame_keypoints, lateral_mm_per_px, render
@@ -42,10 +43,12 @@ class StillsSpec:
     mm_per_px_min: float = 0.6
     mm_per_px_max: float = 1.0
     backgrounds: list[str] = field(default_factory=lambda: list(BACKGROUNDS))
+    wheel_point: str = DEFAULT_WHEEL_POINT
+    """Where P_w lies on the wheel (geometry.WHEEL_POINTS); the images do not depend on it."""
 
     def key(self) -> dict[str, Any]:
         """The JSON-able parameters plus generator version that the cache is keyed on."""
-        return {**asdict(self), "version": GENERATOR_VERSION}
+        return without_defaults({**asdict(self), "version": GENERATOR_VERSION}, wheel_point=DEFAULT_WHEEL_POINT)
 
     def folder(self, cache_dir: str | Path | None = None, kind: str = "crop") -> Path:
         """The cache folder of this set's crops, <cache>/synthetic/stills-<hash>, or of its full frames (…-full)."""
@@ -94,14 +97,16 @@ def render_scene(spec: StillsSpec, index: int, root: Path, splits: list[str], ki
     rng = scene_rng(spec, index)
     params = sample_scene(rng, (spec.mm_per_px_min, spec.mm_per_px_max), tuple(spec.backgrounds))
     scene = build_scene(params)
+    # the RoI boxes follow the flange tip's points whatever P_w is, so every choice crops the same images
     keypoints = frame_keypoints(scene)
+    labels = frame_keypoints(scene, wheel_point=spec.wheel_point)
     frame = (params.camera.width, params.camera.height)
     info = scene_info(spec, index, scene)
     stem = f"scene{index:04d}"
     if kind == "full":
         # the crop boxes are the rng's last draws, so a full frame alone is the scene a crop shows
         roi = centred_box(keypoints, frame)
-        write_sample(root, scene_split(spec, index, splits), stem, render(scene), keypoints,
+        write_sample(root, scene_split(spec, index, splits), stem, render(scene), labels,
                      {**info, "roi_box": list(roi)}, suffix="full")
         return 1
     mine = scene_crop_splits(spec, index, splits)
@@ -111,7 +116,7 @@ def render_scene(spec: StillsSpec, index: int, root: Path, splits: list[str], ki
         if split is not None and mine[k] != split:
             continue
         crop = render(scene, window=box)
-        write_sample(root, mine[k], f"{stem}_crop{k}", crop, crop_offset(keypoints, box[:2]),
+        write_sample(root, mine[k], f"{stem}_crop{k}", crop, crop_offset(labels, box[:2]),
                      {**info, "roi_box": list(box), "crop": k})
         written += 1
     return written

@@ -64,7 +64,8 @@ def render_swing(spec: StillsSpec, index: int, shifts: int, root: Path, split: s
     frame = (params.camera.width, params.camera.height)
     # one box for the whole set, drawn from a stream of its own, so only the flange moves in it
     box = crop_boxes(np.concatenate(points), 1, np.random.default_rng([spec.seed, index, 1]), frame)[0]
-    for k, (scene, keypoints) in enumerate(zip(scenes, points)):
+    labels = [frame_keypoints(scene, wheel_point=spec.wheel_point) for scene in scenes]
+    for k, (scene, keypoints) in enumerate(zip(scenes, labels)):
         info = {**scene_info(spec, index, scene), "roi_box": list(box), "group": f"scene{index:04d}", "shift": k,
                 "clearance_mm": scene.params.wheel.clearance}
         write_sample(root, split, f"scene{index:04d}_shift{k}", render(scene, window=box),

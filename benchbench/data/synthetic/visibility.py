@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from benchbench.data.synthetic.camera import Camera
-from benchbench.data.synthetic.geometry import WHEEL_WIDTH_MM, reference_section_z, wheel_inner_face_x, wheel_profile
+from benchbench.data.synthetic.geometry import FLANGE_TIP_OFFSET_MM, WHEEL_WIDTH_MM, reference_section_z, wheel_inner_face_x, wheel_profile
 from benchbench.data.synthetic.params import RailParams, WheelParams
 
 
@@ -21,7 +21,7 @@ def inside_wheel(points: np.ndarray, wheel: WheelParams, wheel_dx: float = 0.0, 
 def probe_points(rail: RailParams, wheel: WheelParams) -> np.ndarray:
     """Points that must be in view: just below the flange tip, and both top corners of the rail head."""
     z = reference_section_z(wheel)
-    tip_x = wheel_inner_face_x(wheel) + 7.0
+    tip_x = wheel_inner_face_x(wheel) + FLANGE_TIP_OFFSET_MM
     return np.array([(tip_x, -17.0, z), (0.5, -rail.crown - 1.0, z), (rail.head_width - 0.5, -rail.crown - 1.0, z)])
 
 
