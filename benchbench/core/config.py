@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from dataclasses import dataclass, field
 from typing import Any, Iterable
@@ -110,6 +111,26 @@ def config_problems(axis: str, config: Any) -> list[ConfigProblem]:
     # a third-party Config that is a plain dataclass, not a PluginConfig, has no ranges to check
     check = getattr(config, "check", None)
     return [p.under(axis) for p in check()] if check is not None else []
+
+
+def option_defaults(axis: str, name: str) -> dict[str, Any]:
+    """The default of each option of a plugin's Config, by option name; {} where no such plugin loads here.
+
+    What a record or checkpoint written before an option existed ran at.
+    """
+    from benchbench.core.registry import get_plugin_class
+
+    try:
+        config = get_plugin_class(axis, name).Config
+    except PluginError:
+        return {}
+    defaults = {}
+    for option in dataclasses.fields(config):
+        if option.default_factory is not dataclasses.MISSING:
+            defaults[option.name] = option.default_factory()
+        elif option.default is not dataclasses.MISSING:
+            defaults[option.name] = option.default
+    return defaults
 
 
 def typed_config(axis: str, cfg: DictConfig | dict[str, Any]) -> Any:

@@ -7,13 +7,12 @@ detector on the same data, marked `reference` in the `source` column, instead of
 
 from __future__ import annotations
 
-from dataclasses import MISSING, fields
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from benchbench.core.registry import PluginError, get_plugin_class
+from benchbench.core.config import option_defaults
 from benchbench.report.grouping import NO_EFFECT
 
 SOURCE = "source"
@@ -41,18 +40,13 @@ def _missing(value: object) -> bool:
     return value is None or (isinstance(value, float) and np.isnan(value))
 
 
-def dataset_defaults(name: object) -> dict[str, str]:
-    """The canonical default of each option of a dataset plugin, by its cfg.dataset.<option> column; {} if unknown."""
-    try:
-        config = get_plugin_class("dataset", str(name)).Config
-    except PluginError:  # a plugin not installed here: its records match on the values they hold
-        return {}
-    out = {}
-    for option in fields(config):
-        default = option.default if option.default_factory is MISSING else option.default_factory()
-        if default is not MISSING:
-            out[f"cfg.dataset.{option.name}"] = canonical(default)
-    return out
+def as_written(value: object, column: str, defaults: dict[str, object]) -> str:
+    """A record's canonical value of a cfg.dataset.<option> column: the option's default where the record has
+    none (it was written before the option existed); 'unset' for an option the dataset does not have."""
+    if not _missing(value):
+        return canonical(value)
+    option = column.removeprefix("cfg.dataset.")
+    return canonical(defaults[option]) if option in defaults else "unset"
 
 
 def same_data(run: pd.Series, reference: pd.DataFrame) -> pd.Series:
@@ -61,15 +55,12 @@ def same_data(run: pd.Series, reference: pd.DataFrame) -> pd.Series:
     A record without a value for an option was written before the option existed, so at its default.
     """
     match = pd.Series(True, index=reference.index)
-    defaults = dataset_defaults(run.get("dataset"))
+    defaults = option_defaults("dataset", str(run.get("dataset")))
     for column in [*MATCHED, *(c for c in run.index if c.startswith("cfg.dataset."))]:
         if column in run.index and not column.startswith(NO_EFFECT):
-            def written(value: object, column: str = column) -> str:
-                # an option the plugin does not have (another dataset's) is unset in both
-                return defaults.get(column, "unset") if _missing(value) else canonical(value)
-
             values = reference[column] if column in reference.columns else pd.Series(None, index=reference.index)
-            match &= values.astype(object).map(written) == written(run[column])
+            written = values.astype(object).map(lambda v, c=column: as_written(v, c, defaults))
+            match &= written == as_written(run[column], column, defaults)
     return match
 
 

@@ -74,9 +74,15 @@ def reference_section_z(wheel: WheelParams) -> float:
     return -float(np.sqrt(tip**2 - (wheel.radius + REFERENCE_DEPTH_MM) ** 2))
 
 
+def wheel_point_vertex(wheel: WheelParams, wheel_point: str = DEFAULT_WHEEL_POINT) -> tuple[float, float]:
+    """P_w's wheel_profile vertex for one of WHEEL_POINTS: (lateral offset from the inner face, radius above rolling) mm."""
+    offset, height = wheel_profile(wheel)[WHEEL_POINTS[wheel_point]]
+    return float(offset), float(height)
+
+
 def wheel_point_offset(wheel: WheelParams, wheel_point: str = DEFAULT_WHEEL_POINT) -> float:
     """Lateral offset (mm) of P_w from the wheel's inner face, for one of WHEEL_POINTS."""
-    return float(wheel_profile(wheel)[WHEEL_POINTS[wheel_point], 0])
+    return wheel_point_vertex(wheel, wheel_point)[0]
 
 
 def keypoints_3d(rail: RailParams, wheel: WheelParams, wheel_dx: float = 0.0, wheel_dy: float = 0.0,
@@ -90,11 +96,12 @@ def keypoints_3d(rail: RailParams, wheel: WheelParams, wheel_dx: float = 0.0, wh
     """
     y = -REFERENCE_DEPTH_MM
     z = reference_section_z(wheel)
-    height = wheel_profile(wheel)[WHEEL_POINTS[wheel_point], 1]
-    # the flange tip is at y exactly; another profile vertex is on its circle through the same section
+    offset, height = wheel_point_vertex(wheel, wheel_point)
+    # the section is where the flange tip is at y, so the tip's y is y itself (the circle's formula would
+    # round it differently in the last bits); another vertex lies on its own circle through the section
     wheel_y = y if wheel_point == DEFAULT_WHEEL_POINT else wheel.radius - float(np.sqrt((wheel.radius + height) ** 2 - z**2))
     return np.array([
-        (wheel_inner_face_x(wheel) + wheel_point_offset(wheel, wheel_point) + wheel_dx, wheel_y + wheel_dy, z),
+        (wheel_inner_face_x(wheel) + offset + wheel_dx, wheel_y + wheel_dy, z),
         (0.0, y, z),
         (rail.head_width, y, z),
     ])
