@@ -55,6 +55,24 @@ class DropsKeypoints(Corruption):
         return image, keypoints[:2]
 
 
+class NanKeypoints(Corruption):
+    def __call__(self, image, severity, rng, keypoints=None):
+        return image, np.full_like(keypoints, np.nan)
+
+
+class FarKeypoints(Corruption):
+    def __call__(self, image, severity, rng, keypoints=None):
+        return image, keypoints + 1e6
+
+
+class OneRuleString(Tracker):
+    def reset(self, calibration):
+        pass
+
+    def update(self, points, t):
+        return TrackStep(points=points, verdict="accepted", fired_rules="rule1")
+
+
 class Banana(Tracker):
     def reset(self, calibration):
         pass
@@ -66,8 +84,9 @@ class Banana(Tracker):
 ENTRY_POINTS = {
     "benchbench.detectors": {"fixed": "Fixed", "one_short": "OneShort", "transposed": "Transposed",
                              "infinite": "Infinite", "nan_wheel": "NanWheel"},
-    "benchbench.corruptions": {"unit_float": "UnitFloat", "drops_keypoints": "DropsKeypoints"},
-    "benchbench.trackers": {"banana": "Banana"},
+    "benchbench.corruptions": {"unit_float": "UnitFloat", "drops_keypoints": "DropsKeypoints",
+                               "nan_keypoints": "NanKeypoints", "far_keypoints": "FarKeypoints"},
+    "benchbench.trackers": {"banana": "Banana", "one_rule_string": "OneRuleString"},
 }
 
 
@@ -91,6 +110,13 @@ def labelme_run(out: Path, root: Path, *overrides: str) -> dict:
      "shape (256, 256, 3); expected a uint8 array"),
     (["detector=fixed", "corruption=drops_keypoints"],
      "corruption 'drops_keypoints' (misbehaving-plugins 0.1.0) on {image} returned keypoints as a float32 array of shape (2, 2)"),
+    (["detector=fixed", "corruption=nan_keypoints"],
+     "corruption 'nan_keypoints' (misbehaving-plugins 0.1.0) on {image} returned non-finite keypoints for 3 labelled point(s)"),
+    (["detector=fixed", "corruption=far_keypoints"],
+     "corruption 'far_keypoints' (misbehaving-plugins 0.1.0) on {image} returned keypoints more than one image size "
+     "outside the 256×256 image"),
+    (["detector=fixed", "tracker=one_rule_string"],
+     "tracker 'one_rule_string' (misbehaving-plugins 0.1.0) on {image} returned fired_rules 'rule1'; expected a tuple"),
     (["detector=fixed", "tracker=banana"],
      "tracker 'banana' (misbehaving-plugins 0.1.0) on {image} returned verdict 'banana'; expected one of accepted, corrected, inherited"),
 ])

@@ -47,9 +47,22 @@ def check_corrupted(image: np.ndarray, keypoints: np.ndarray | None, result: Any
                                 f"{image.dtype} array of shape {image.shape}, as it was given")
     if keypoints is None:
         return
-    if not isinstance(out_keypoints, np.ndarray) or out_keypoints.shape != keypoints.shape:
-        raise ContractViolation(f"{who} returned keypoints as a {describe_array(out_keypoints)}; expected an "
-                                f"array of shape {keypoints.shape}, as they were given")
+    if (not isinstance(out_keypoints, np.ndarray) or out_keypoints.shape != keypoints.shape
+            or out_keypoints.dtype.kind not in "fiu"):
+        raise ContractViolation(f"{who} returned keypoints as a {describe_array(out_keypoints)}; expected a "
+                                f"numeric array of shape {keypoints.shape}, as they were given")
+    # a point that was labelled stays labelled: NaN would drop the frame from every accuracy metric
+    lost = np.isfinite(keypoints).all(axis=-1) & ~np.isfinite(out_keypoints).all(axis=-1)
+    if lost.any():
+        raise ContractViolation(f"{who} returned non-finite keypoints for {int(lost.sum())} labelled point(s); "
+                                "expected finite keypoints where the input's are finite")
+    height, width = image.shape[:2]
+    reach = np.array([width, height], dtype=np.float64)
+    known = out_keypoints[np.isfinite(out_keypoints).all(axis=-1)].astype(np.float64)
+    # a point may leave the image (a warp without keep_inside), but not by more than the image's own size
+    if ((known < -reach) | (known > 2 * reach)).any():
+        raise ContractViolation(f"{who} returned keypoints more than one image size outside the {width}×{height} "
+                                f"image; expected x in [{-width}, {2 * width}], y in [{-height}, {2 * height}]")
 
 
 def check_step(step: Any, who: str) -> TrackStep:
@@ -61,4 +74,8 @@ def check_step(step: Any, who: str) -> TrackStep:
     points = np.asarray(step.points)
     if points.shape != (3, 2) or points.dtype.kind != "f":
         raise ContractViolation(f"{who} returned points as a {describe_array(points)}; expected a float array of shape (3, 2)")
+    rules = step.fired_rules
+    # a string is a sequence of its letters: "rule1" would be written as r;u;l;e;1
+    if not (isinstance(rules, (tuple, list)) and all(isinstance(rule, str) for rule in rules)):
+        raise ContractViolation(f"{who} returned fired_rules {rules!r}; expected a tuple of rule names (strings)")
     return step
