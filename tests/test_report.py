@@ -58,8 +58,19 @@ def test_default_rows_keep_apart_records_of_different_options(tmp_path):
     write(tmp_path, "s3", severity=3, **{"bin_0_1.mean3": 0.6})
     write(tmp_path, "s5", severity=5, **{"bin_0_1.mean3": 0.2})
     table = make_table(load_records([tmp_path]), None, ["bin_0_1.mean3"])
-    assert table.index.names == ["detector", "tracker", "corruption", "corruption.severity"]
+    # the keys naming the data come first, so that the rows of one data lie together
+    assert table.index.names == ["corruption", "corruption.severity", "detector", "tracker"]
     assert table["bin_0_1.mean3"].tolist() == [0.6, 0.2] and table["n"].tolist() == [1, 1]
+
+
+def test_the_best_is_marked_among_rows_of_the_same_data_only(tmp_path):
+    for key, detector, severity, share in (("a3", "a", 3, 0.6), ("b3", "b", 3, 0.5),
+                                           ("a5", "a", 5, 0.2), ("b5", "b", 5, 0.3)):
+        write(tmp_path, key, detector=detector, severity=severity, **{"bin_0_1.mean3": share})
+    markdown = to_markdown(make_table(load_records([tmp_path]), None, ["bin_0_1.mean3"]))
+    rows = [line for line in markdown.splitlines() if line.startswith("| fog")]
+    # one best per severity: b's 30% at severity 5 is the best there, although a's 60% at 3 is higher
+    assert [("**" in row, row.split(" | ")[2]) for row in rows] == [(True, "a"), (False, "b"), (False, "a"), (True, "b")]
 
 
 def test_rows_that_would_average_different_options_stop_the_report(tmp_path, capsys):
@@ -102,9 +113,15 @@ def test_command_writes_markdown_latex_csv_and_figure(results, capsys):
 
 
 def test_bins_figure_is_written_as_pdf_svg_and_300_dpi_png(tmp_path):
-    write(tmp_path, "k1", **{f"{b}.mean3": v for b, v in zip(("bin_0_1", "bin_1_5", "bin_5_20", "bin_gt_20"), (0.7, 0.2, 0.05, 0.05))})
+    bins = ("bin_0_1", "bin_1_5", "bin_5_20", "bin_gt_20")
+    write(tmp_path, "k1", detector="lightpointnet", **{f"{b}.mean3": v for b, v in zip(bins, (0.7, 0.2, 0.05, 0.05))})
+    write(tmp_path, "k2", detector="template_line", **{f"{b}.mean3": v for b, v in zip(bins, (0.1, 0.2, 0.3, 0.4))})
     assert main([str(tmp_path)]) == 0
-    assert_figure_files(tmp_path / "report" / "bins_mean3", ["share of mean3 x-errors (%)", "detector / tracker"])
+    # rows named by the key that varies, what they share in the title
+    assert_figure_files(tmp_path / "report" / "bins_mean3", ["share of mean3 x-errors (%)", "lightpointnet",
+                                                            "template_line", "corruption=fog, tracker=none"])
+    svg = (tmp_path / "report" / "bins_mean3.svg").read_text()
+    assert "fog / lightpointnet" not in svg and "lightpointnet / none" not in svg
 
 
 def test_no_records_is_a_clear_error(tmp_path, capsys):

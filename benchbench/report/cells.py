@@ -4,15 +4,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import pandas as pd
 
+from benchbench.report.blocks import block_labels
 from benchbench.report.columns import HIGH, column_spec
 from benchbench.report.grouping import STD
-
-MISSING = "–"
-"""How a value that a record does not have is shown: never as zero."""
+from benchbench.report.text import MISSING, is_missing, key_text
 
 
 @dataclass
@@ -26,18 +24,6 @@ class Cells:
     values: list[list[str]]
     best: list[list[bool]]
     numeric: list[bool]
-
-
-def is_missing(value: Any) -> bool:
-    """True for None and float NaN."""
-    return value is None or (isinstance(value, float) and math.isnan(value))
-
-
-def key_text(value: Any) -> str:
-    """A row key as text: MISSING for NaN, whole floats without their .0."""
-    if is_missing(value):
-        return MISSING
-    return str(int(value)) if isinstance(value, float) and value.is_integer() else str(value)
 
 
 def _decimals(values: pd.Series, fixed: int | None) -> int:
@@ -65,13 +51,14 @@ def _best(rounded: pd.Series, better: str | None, blocks: pd.Series) -> list[boo
 
 
 def format_cells(table: pd.DataFrame, best_within: str | None = None) -> Cells:
-    """Every cell as text, std columns folded into 'mean ± std', the best of each column (per `best_within` key)."""
+    """Every cell as text, std columns folded into 'mean ± std', the best of each column among the rows of the
+    same data (and the same `best_within` key): a share of other samples is not comparable."""
     flat = table.reset_index() if any(n is not None for n in table.index.names) else table
     index_names = [n for n in table.index.names if n is not None]
     columns = [c for c in table.columns if not str(c).endswith(STD)]
     values, best, numeric = [], [], []
     positions = pd.RangeIndex(len(table))
-    blocks = pd.Series(table.index.get_level_values(best_within) if best_within else 0, index=positions)
+    blocks = block_labels(table, [best_within] if best_within else [])
     for column in columns:
         spec = column_spec(str(column))
         numbers = (_numbers(table[column]).astype(float) * spec.scale).set_axis(positions)

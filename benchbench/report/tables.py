@@ -12,7 +12,8 @@ import pandas as pd
 from benchbench.metrics.bins import BIN_NAMES
 from benchbench.metrics.sequence import implausibility_table
 from benchbench.plots.save import save_figure
-from benchbench.report.cells import key_text, to_markdown
+from benchbench.report.blocks import constant_keys, data_first, is_data_key, row_label, varying_keys
+from benchbench.report.cells import to_markdown
 from benchbench.report.grouping import RECORD, RECORDS, aggregate, honest_by, row_statuses, row_values
 from benchbench.report.latex import to_latex
 from benchbench.report.reference import SOURCE, reference_dir, with_reference_rows
@@ -68,12 +69,13 @@ def resolve_column(frame: pd.DataFrame, name: str) -> str:
 
 
 def row_keys(data: pd.DataFrame, by: list[str] | None) -> list[str]:
-    """The columns rows are keyed by: `by`, or by default DEFAULT_BY plus every axis and option that varies.
+    """The columns rows are keyed by: `by`, or by default DEFAULT_BY plus every axis and option that varies,
+    those naming the data first.
 
     Raises ValueError naming the options in which records of one row of an explicit `by` differ.
     """
     if by is None:
-        return honest_by(data, [c for c in DEFAULT_BY if c in data.columns])
+        return data_first(honest_by(data, [c for c in DEFAULT_BY if c in data.columns]))
     columns = [resolve_column(data, b) for b in by]
     unknown = [b for b, c in zip(by, columns) if c not in data.columns]
     if unknown:
@@ -157,7 +159,11 @@ def bins_figure(frame: pd.DataFrame, by: list[str] | None, point: str, path: Pat
     table = make_table(frame, by, columns)
     if table[columns].isna().all().all():
         return []
-    labels = [" / ".join(map(key_text, idx if isinstance(idx, tuple) else (idx,))) for idx in table.index]
+    # a row is named by the keys that tell it from the others; those every row shares make the title
+    names = list(table.index.names)
+    shown = varying_keys(table) or [n for n in names if not is_data_key(n)][:1] or names[:1]
+    labels = [row_label(idx, names, shown) for idx in table.index]
+    title = ", ".join(f"{k}={v}" for k, v in constant_keys(table).items() if k not in shown)
     # Horizontal bars: the figure grows in height with the rows and every label reads level.
     fig, ax = plt.subplots(figsize=(8, 1.6 + 0.32 * len(labels)))
     left = pd.Series(0.0, index=table.index)
@@ -166,7 +172,8 @@ def bins_figure(frame: pd.DataFrame, by: list[str] | None, point: str, path: Pat
         ax.barh(labels, values, left=left, label=name, color=colour)
         left = left + values
     ax.set_xlabel(f"share of {point} x-errors (%)")
-    ax.set_ylabel(" / ".join(table.index.names))
+    ax.set_ylabel(", ".join(shown))
+    ax.set_title(title, fontsize=8, loc="left")
     ax.set_xlim(0, 100)
     ax.invert_yaxis()  # the first row on top, as in the table
     # Outside the axes: bars reach 100%, so any corner inside would hide one of them.
