@@ -98,6 +98,27 @@ def check_overrides(overrides: list[str], loaded: list[LoadedPlugin]) -> str | N
     return None
 
 
+def output_dir_problem(overrides: list[str]) -> str | None:
+    """One line where an output.dir given on the command line cannot be a folder (it or a parent is a file), else None."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+
+    try:
+        parsed = OverridesParser.create().parse_overrides([o for o in overrides if not o.startswith("-")])
+    except HydraException:
+        return None  # Hydra reports its own syntax errors
+    for override in parsed:
+        if override.key_or_group != "output.dir" or override.is_delete():
+            continue
+        values = list(override.sweep_iterator()) if override.is_sweep_override() else [override.value()]
+        for value in map(str, values):
+            # Hydra makes the run folder under output.dir before any run starts: a file on the way is found here
+            blocker = next((p for p in (Path(value), *Path(value).parents) if p.exists()), None)
+            if blocker is not None and not blocker.is_dir():
+                return f"output.dir={value!r}: expected a folder or a path where one can be made; {blocker} is a file"
+    return None
+
+
 def main() -> int:
     """Parse the command line, run the runs, and return the exit status."""
     argv = sys.argv[1:]
@@ -109,7 +130,7 @@ def main() -> int:
     except PluginError as exc:
         print(f"benchbench: {exc}", file=sys.stderr)
         return 2
-    problem = check_overrides(argv, loaded)
+    problem = check_overrides(argv, loaded) or output_dir_problem(argv)
     if problem:
         print(f"benchbench: {problem}", file=sys.stderr)
         return 2

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import itertools
+import json
+import sys
 import traceback
 from contextlib import ExitStack
 from dataclasses import dataclass
@@ -42,7 +44,7 @@ from benchbench.run.contracts_check import check_corrupted
 from benchbench.run.label_check import wheel_point_warning
 from benchbench.run.locks import KeyBusy, key_lock
 from benchbench.run.pipeline import Loop, WorldTime
-from benchbench.run.records import environment, find_ok_record, run_key, store_record
+from benchbench.run.records import environment, find_ok_record, records_dir, run_key, store_record
 from benchbench.run.speed import measure_speed
 
 
@@ -126,7 +128,10 @@ def run(cfg: DictConfig, run_dir: Path) -> dict[str, Any]:
             return {**record, "status": "skipped", "skipped": True, "skip_reason": str(exc)}
         except (BackendUnavailable, MissingWeights) as exc:  # not a fault of the run: the message says what it needs
             record.update(status="unavailable", error=str(exc))
-        except Exception as exc:  # a failing run is recorded, so that a sweep goes on
+        except KeyboardInterrupt:
+            raise
+        # BaseException: a plugin's sys.exit() or other non-Exception escape is its run's failure, not the sweep's end
+        except BaseException as exc:  # a failing run is recorded, so that a sweep goes on
             record.update(status="failed", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
         record.setdefault("key", run_key(config, fingerprints))
         # Collected once, here, for runs that ran or failed: a skipped one returned above without paying
@@ -134,8 +139,20 @@ def run(cfg: DictConfig, run_dir: Path) -> dict[str, Any]:
         record["environment"] = environment()
         record["fingerprints"] = fingerprints
         record["finished"] = datetime.now(timezone.utc).isoformat()
-        record["artifacts"]["record"] = str(store_record(cfg.output.dir, record))
+        keep_record(cfg.output.dir, record)
     return record
+
+
+def keep_record(output_dir: str, record: dict[str, Any]) -> None:
+    """Write a finished run's record; where it cannot be written, the run is failed and its numbers printed."""
+    try:
+        record["artifacts"]["record"] = str(store_record(output_dir, record))
+    except OSError as exc:
+        # the numbers were computed: they go to stderr rather than being lost with the record
+        unwritten = f"record not written under {records_dir(output_dir)}: {type(exc).__name__}: {exc}"
+        record.update(status="failed", error="; ".join(filter(None, [record.get("error"), unwritten])))
+        print(f"benchbench: {record['error']}; the run's metrics: "
+              f"{json.dumps(record['metrics'], sort_keys=True, default=str)}", file=sys.stderr)
 
 
 def evaluate(stages: Stages, cfg: DictConfig, run_dir: Path) -> tuple[dict[str, float], dict[str, float], pd.DataFrame]:
