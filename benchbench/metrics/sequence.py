@@ -21,6 +21,11 @@ and `fired_rules`. Names are flat (README.md, "What a run writes"); `<name>@<seq
   the detector pulls its answers toward a typical position. Like a bias, a gain error stays in the
   RMSE whatever a causal tracker does. Least squares: read it beside implausible_rate, since gross
   outliers dominate it.
+- disp_drmse_mm (and `.raw`): the ΔD error, the RMSE of D's error after removing each sequence's
+  mean error (its bias); what the monitoring system's output, the change of D, is off by.
+- disp_gain.ci (and `disp_gain.raw.ci`): half-width of the gain's 95% interval, the frames'
+  serial correlation allowed for (benchbench.metrics.delta.slope_half_width). A sequence whose D
+  moves too little for its noise has a wide interval: its gain says nothing.
 """
 
 from __future__ import annotations
@@ -36,8 +41,14 @@ from benchbench.core.contracts import Calibration
 from benchbench.core.frames import frame_points
 from benchbench.core.keypoints import displacement_mm
 from benchbench.core.plausibility import NONFINITE, RULES, PlausibilityConfig, RuleEngine
+from benchbench.metrics.delta import centred_rmse, slope_half_width
 
 RULE_FLAGS: tuple[str, ...] = tuple(f"implausible.{rule}" for rule in RULES)
+TAB4_DELTA_COLUMNS: tuple[str, ...] = (
+    # what Tab. 4 leads with: the ΔD error, tracked and raw, and what it is made of
+    "disp_drmse_mm", "disp_drmse_mm.raw", "disp_bias_mm", "disp_bias_mm.raw",
+    "disp_gain", "disp_gain.ci", "disp_gain.raw", "disp_gain.raw.ci", "disp_jitter_mm", "disp_jitter_mm.raw",
+)
 
 
 def plausibility_config(th: Any = None) -> PlausibilityConfig:
@@ -175,6 +186,22 @@ def displacement_gain(evaluation: pd.DataFrame, column: str, suffix: str, by: st
     return {f"disp_gain{suffix}": float(np.sum(truth_all * found_all) / swing)} if swing > 1e-12 else {}
 
 
+def delta_metrics(evaluation: pd.DataFrame, column: str, displacement: str, suffix: str) -> dict[str, float]:
+    """disp_drmse_mm and disp_gain.ci with a suffix, over the frames of named sequences; empty where not measurable."""
+    ordered = evaluation[evaluation["sequence"] != ""].sort_values(["sequence", "frame"], kind="stable")
+    groups = ordered["sequence"].to_numpy()
+    metrics: dict[str, float] = {}
+    drmse = centred_rmse(ordered[column].to_numpy(dtype=np.float64), groups)
+    if np.isfinite(drmse):
+        metrics[f"disp_drmse_mm{suffix}"] = drmse
+    pairs = ordered[["D_gt_mm", displacement]].to_numpy(dtype=np.float64)
+    finite = np.isfinite(pairs).all(axis=1)
+    half_width = slope_half_width(pairs[finite, 0], pairs[finite, 1], groups[finite]) if finite.any() else float("nan")
+    if np.isfinite(half_width):
+        metrics[f"disp_gain{suffix}.ci"] = half_width
+    return metrics
+
+
 def summarize(evaluation: pd.DataFrame) -> dict[str, float]:
     """The flat metrics of a set of evaluated frames (frame_evaluation rows)."""
     metrics: dict[str, float] = {}
@@ -195,6 +222,7 @@ def summarize(evaluation: pd.DataFrame) -> dict[str, float]:
         metrics.update(error_stats(errors, suffix))
         metrics.update(error_dynamics(evaluation, column, suffix))
         metrics.update(displacement_gain(evaluation, displacement, suffix))
+        metrics.update(delta_metrics(evaluation, column, displacement, suffix))
         metrics.update(error_stats(errors[corner], f"{suffix}.corner"))
         metrics.update(error_stats(errors[~corner], f"{suffix}.normal"))
     return metrics
@@ -212,10 +240,9 @@ def sequence_metrics(frames: pd.DataFrame, th: Any = None) -> dict[str, float]:
 
 
 def implausibility_table(metrics: dict[str, float]) -> pd.DataFrame:
-    """Tab. 4 of the paper from a run's metrics: per sequence frames, implausible count and rate, by rule."""
+    """Tab. 4 from a run's metrics: per sequence frames, the ΔD error first, then the paper's implausibility by rule."""
     names = sorted({key.split("@", 1)[1] for key in metrics if key.startswith("n_frames@")})
-    columns = ["n_frames", "implausible_count", "implausible_rate"] + [f"implausible_rate.{r}" for r in RULES]
-    columns += ["corrected_rate", "inherited_rate", "disp_rmse_mm", "disp_rmse_mm.raw", "disp_bias_mm.raw",
-                "disp_jitter_mm.raw", "disp_jitter_mm", "disp_gain.raw"]
+    columns = ["n_frames", *TAB4_DELTA_COLUMNS, "implausible_count", "implausible_rate"]
+    columns += [f"implausible_rate.{r}" for r in RULES] + ["corrected_rate", "inherited_rate", "disp_rmse_mm", "disp_rmse_mm.raw"]
     rows = [{column: metrics.get(f"{column}@{name}", np.nan) for column in columns} for name in names]
     return pd.DataFrame(rows, index=pd.Index(names, name="sequence"), columns=columns)

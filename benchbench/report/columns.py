@@ -64,6 +64,10 @@ SPECS: dict[str, Column] = {
     "disp_bias_mm.raw": Column("D bias raw (mm)", "D bias raw (mm)", decimals=2),
     "disp_gain": Column("D gain", "D gain", decimals=3),
     "disp_gain.raw": Column("D gain raw", "D gain raw", decimals=3),
+    "disp_gain.ci": Column("D gain ±95%", "D gain $\\pm$95\\%", decimals=3),
+    "disp_gain.raw.ci": Column("D gain raw ±95%", "D gain raw $\\pm$95\\%", decimals=3),
+    "disp_drmse_mm": Column("ΔD RMSE (mm)", "$\\Delta$D RMSE (mm)", decimals=2, better=LOW),
+    "disp_drmse_mm.raw": Column("ΔD RMSE raw (mm)", "$\\Delta$D RMSE raw (mm)", decimals=2, better=LOW),
     "params": Column("params (M)", "params (M)", 1e-6, 2, LOW),
     "macs": Column("MACs (G)", "MACs (G)", 1e-9, 2, LOW),
     "flops": Column("FLOPs (G)", "FLOPs (G)", 1e-9, 2, LOW),
@@ -88,10 +92,18 @@ def latex_escape(text: str) -> str:
     return _LATEX_PATTERN.sub(lambda m: LATEX_SPECIAL[m.group()], text)
 
 
+VARIANT = "|"
+"""Separates a metric key from the variant its column holds (disp_rmse_mm|kalman: D RMSE under the Kalman tracker)."""
+
+
 def column_spec(key: str) -> Column:
     """The label, scale, decimals and best direction of a metric key (or another column name)."""
     if key in SPECS:
         return SPECS[key]
+    if VARIANT in key:
+        metric, _, variant = key.partition(VARIANT)
+        inner = column_spec(metric)
+        return replace(inner, text=f"{inner.text} {variant}", latex=f"{inner.latex} {latex_escape(variant)}")
     if key.startswith("Δ "):
         inner = column_spec(key.removeprefix("Δ "))
         return replace(inner, text=f"Δ {inner.text}", latex=f"$\\Delta$ {inner.latex}", better=None)
@@ -107,3 +119,29 @@ def column_spec(key: str) -> Column:
     if name == "implausible_rate" and point:
         return Column(f"implausible {point} (%)", f"implausible {latex_escape(point)} (\\%)", 100, 1, LOW)
     return Column(key, latex_escape(key))
+
+
+@dataclass(frozen=True)
+class Header:
+    """A column's header in two lines: a group its neighbours may share, its label under it, and the whole label."""
+
+    group: str | None
+    """LaTeX of the group (e.g. P$_w$ x-error (\\%) over the bins of P_w), or None."""
+    label: str
+    """LaTeX under the group."""
+    whole: Column
+    """The column's face, for a column without neighbours of its group."""
+
+
+def header(key: str) -> Header:
+    """The two-line header of a metric key: x-error bins under their point, rule rates under 'implausible'."""
+    spec = column_spec(key)
+    if VARIANT in key:
+        metric, _, variant = key.partition(VARIANT)
+        return Header(column_spec(metric).latex, latex_escape(variant), spec)
+    name, _, point = key.partition(".")
+    if name in BINS and point in POINTS:
+        return Header(f"{POINTS[point][1]} x-error (\\%)", BINS[name][1], spec)
+    if name == "implausible_rate":
+        return Header("implausible (\\%) by rule", latex_escape(point.removeprefix("rule")) if point else "any", spec)
+    return Header(None, spec.latex, spec)

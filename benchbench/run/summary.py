@@ -16,7 +16,10 @@ HEADLINE_METRICS: tuple[str, ...] = (
     "implausible_rate",
     "disp_rmse_mm",
     "disp_rmse_mm.raw",
+    "disp_drmse_mm",
+    "disp_drmse_mm.raw",
     "disp_gain.raw",
+    "disp_gain.raw.ci",
     "roi_hit_rate",
     "params",
     "macs",
@@ -38,11 +41,25 @@ def format_summary(record: dict[str, Any]) -> str:
     shown = [(name, metrics[name]) for name in HEADLINE_METRICS if name in metrics]
     width = max((len(name) for name, _ in shown), default=0)
     lines.extend(f"  {name:<{width}}  {_fmt(value)}" for name, value in shown)
+    lines.extend(sequence_lines(metrics))
     if record.get("artifacts", {}).get("record"):
         lines.append(f"  record: {record['artifacts']['record']}")
     if record.get("kept_ok_record"):
         lines.append(f"  kept the ok record of this key: {record['kept_ok_record']}")
     return "\n".join(lines)
+
+
+def sequence_lines(metrics: dict[str, Any]) -> list[str]:
+    """One line per sequence of a sequence run: its ΔD error, tracked and raw, and its raw gain with the 95% interval."""
+    names = sorted(key.split("@", 1)[1] for key in metrics if key.startswith("n_frames@"))
+    width = max((len(name) for name in names), default=0)
+    return [
+        f"  @{name:<{width}}  disp_drmse_mm {_fmt(metrics.get(f'disp_drmse_mm@{name}', float('nan')))}"
+        f"  .raw {_fmt(metrics.get(f'disp_drmse_mm.raw@{name}', float('nan')))}"
+        f"  disp_gain.raw {_fmt(metrics.get(f'disp_gain.raw@{name}', float('nan')))}"
+        f" ± {_fmt(metrics.get(f'disp_gain.raw.ci@{name}', float('nan')))}"
+        for name in names
+    ]
 
 
 def _fmt(value: float) -> str:
