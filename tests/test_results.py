@@ -21,10 +21,12 @@ def test_key_ignores_volatile_keys_but_not_the_rest():
     assert run_key(base, {"dataset": "d1"}) != run_key(base, {"dataset": "d2"})
     assert run_key(base, {}) != run_key({**base, "seed": 1}, {})
 
+AXES = {"detector": "a", "tracker": "none"}
+
 
 def test_write_is_atomic_and_leaves_no_temp(tmp_path):
     path = record_path(tmp_path, "k1")
-    write_record(path, {"key": "k1", "status": "ok", "metrics": {"a": 1.0}})
+    write_record(path, {"key": "k1", "status": "ok", "axes": AXES, "metrics": {"a": 1.0}})
     assert read_record(path)["metrics"] == {"a": 1.0}
     # a record that fails half-way through serialisation leaves the old file untouched, no temp behind
     with pytest.raises(RuntimeError, match="half-way"):
@@ -39,8 +41,8 @@ def test_status_is_checked(tmp_path):
 
 
 def test_find_ok_record_only_finds_ok(tmp_path):
-    write_record(record_path(tmp_path, "good"), {"key": "good", "status": "ok"})
-    write_record(record_path(tmp_path, "bad"), {"key": "bad", "status": "failed", "error": "boom"})
+    write_record(record_path(tmp_path, "good"), {"key": "good", "status": "ok", "axes": AXES})
+    write_record(record_path(tmp_path, "bad"), {"key": "bad", "status": "failed", "axes": AXES, "error": "boom"})
     assert find_ok_record(tmp_path, "good")["key"] == "good"
     assert find_ok_record(tmp_path, "bad") is None
     assert find_ok_record(tmp_path, "missing") is None

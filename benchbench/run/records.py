@@ -11,6 +11,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any, Iterable
 from benchbench.core.paths import atomic_path
+from benchbench.core.ranges import is_number
 
 SCHEMA_VERSION = 1
 STATUSES: tuple[str, ...] = ("ok", "failed", "unavailable")
@@ -73,14 +74,44 @@ def _json_default(value: Any) -> Any:
 
 
 def read_record(path: Path) -> dict[str, Any]:
-    """Read one record; a clear error names the file if it is not a benchbench record."""
+    """Read one record; a clear one-line error names the file if it is not a benchbench record of this schema."""
     try:
-        record = json.loads(Path(path).read_text())
-    except (OSError, json.JSONDecodeError) as exc:
+        record = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise ValueError(f"{path}: not a readable JSON record ({exc})") from exc
-    if not isinstance(record, dict) or "key" not in record or "status" not in record:
-        raise ValueError(f"{path}: not a benchbench record (expected keys 'key' and 'status')")
+    except RecursionError:  # nested deeper than the parser's stack
+        raise ValueError(f"{path}: not a readable JSON record (nested too deep)") from None
+    problem = record_problem(record)
+    if problem:
+        raise ValueError(f"{path}: not a benchbench record ({problem})")
     return record
+
+
+def record_problem(record: Any) -> str | None:
+    """None for a record of the shape the runner writes (as far as readers rely on it), else what is wrong."""
+    if not isinstance(record, dict) or not isinstance(record.get("key"), str) or "status" not in record:
+        return "expected a JSON object with keys 'key' (a string) and 'status'"
+    schema = record.get("schema", SCHEMA_VERSION)
+    if schema != SCHEMA_VERSION or isinstance(schema, bool):
+        return f"schema {schema!r}; this benchbench reads schema {SCHEMA_VERSION}"
+    if record["status"] not in STATUSES:
+        return f"status {record['status']!r}; expected one of {', '.join(STATUSES)}"
+    axes = record.get("axes")
+    if not (isinstance(axes, dict) and axes and all(isinstance(name, str) for name in axes.values())):
+        return f"'axes' is {short(axes)}; expected an object naming each axis's plugin"
+    metrics = record.get("metrics", {})
+    if not (isinstance(metrics, dict) and all(value is None or is_number(value) for value in metrics.values())):
+        return f"'metrics' is {short(metrics)}; expected an object of numbers"
+    for key in ("config", "artifacts"):
+        if not isinstance(record.get(key, {}), dict):
+            return f"{key!r} is {short(record[key])}; expected an object"
+    return None
+
+
+def short(value: Any) -> str:
+    """A value as a message shows it: its repr, cut to 60 characters."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def find_ok_record(output_dir: str | Path, key: str) -> dict[str, Any] | None:
