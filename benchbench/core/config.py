@@ -51,6 +51,7 @@ class RunSchema:
     corruption: Any = MISSING
     roi: Any = MISSING
     detector: Any = MISSING
+    refiner: Any = MISSING
     backend: Any = MISSING
     tracker: Any = MISSING
 
@@ -79,12 +80,19 @@ def register_configs(warn: bool = True) -> list[LoadedPlugin]:
     store.store(name="benchbench_schema", node=RunSchema)
     loaded = load_plugins()
     for plugin in loaded:
-        if plugin.cls is None:
-            if warn:
-                print(f"benchbench: {plugin.ref.describe()} failed to load: {plugin.error}", file=sys.stderr)
-            continue
-        store.store(group=plugin.ref.axis, name=plugin.ref.name, node=plugin_node(plugin))
+        if plugin.cls is not None:
+            try:
+                store.store(group=plugin.ref.axis, name=plugin.ref.name, node=plugin_node(plugin))
+            except Exception as exc:  # omegaconf's errors of a Config it cannot type: that plugin is broken, not the run
+                plugin.cls, plugin.error = None, f"its Config is not a valid config ({type(exc).__name__}: {first_line(exc)})"
+        if plugin.cls is None and warn:
+            print(f"benchbench: {plugin.ref.describe()} failed to load: {plugin.error}", file=sys.stderr)
     return loaded
+
+
+def first_line(exc: BaseException) -> str:
+    """The first line of an exception's message (omegaconf's run on with full_key and object_type lines)."""
+    return (str(exc).strip().splitlines() or [""])[0]
 
 
 def run_option_problems(cfg: DictConfig) -> list[ConfigProblem]:
