@@ -22,7 +22,7 @@ from benchbench.data.labelme import ImageError, read_image, write_image
 from benchbench.core.problems import Problem, raise_if_any
 from benchbench.data.video import VideoError, VideoWriter, iter_video, probe_video
 from benchbench.core.keypoints import crop_offset
-from benchbench.data.values import box_problem, outside_problem, positive_problem
+from benchbench.data.values import box_problem, name_problem, outside_problem, positive_problem
 
 META = "meta.json"
 GT = "gt.csv"
@@ -127,6 +127,7 @@ def _read_meta(folder: Path, problems: list[Problem]) -> dict[str, Any] | None:
         positive_problem(meta.get("fps"), "fps"),
         positive_problem(meta.get("mm_per_px"), "mm_per_px"),
         box_problem(meta["roi_box"]) if meta.get("roi_box") is not None else None,
+        name_problem(meta.get("name") or folder.name, "name (meta.json's, else the folder's)"),
     ) if problem]
     if bad:
         problems.append(Problem(path, "; ".join(bad)))

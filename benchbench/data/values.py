@@ -7,6 +7,7 @@ a JSON file is a string: neither counts as a number here.
 
 from __future__ import annotations
 
+import re
 from typing import Any
 
 import numpy as np
@@ -16,6 +17,20 @@ from benchbench.core.ranges import is_finite_number, is_number
 COORDINATE_MARGIN_PX = 0.5
 """How far beyond the outermost pixel centres (0 and W-1) a point may lie: to the image's own
 edge, as pixel centres sit at integer coordinates and the image covers [-0.5, W-0.5]."""
+
+
+NAME_PATTERN = re.compile(r"[^\x00-\x1f\x7f/\\.=+\-@][^\x00-\x1f\x7f/\\]{0,99}")
+"""A sequence name: it names files of the run folder (<name>.mp4) and cells of predictions.csv, so it has no
+path separator or control character, no leading dot (.., hidden files) and no leading =, +, - or @ (a
+spreadsheet formula)."""
+
+
+def name_problem(value: Any, key: str) -> str | None:
+    """None for a plain name (NAME_PATTERN), else what `key` must be."""
+    if isinstance(value, str) and NAME_PATTERN.fullmatch(value):
+        return None
+    return (f"{key} must be a name of at most 100 characters without '/', '\\' or control characters, not "
+            f"starting with '.', '=', '+', '-' or '@', got {value!r}")
 
 
 def positive_problem(value: Any, key: str) -> str | None:

@@ -39,6 +39,7 @@ from benchbench.core.contracts import (
     Detector,
     ImagePredictor,
     LearnedDetector,
+    Refiner,
     RoiLocator,
     Sample,
     Tracker,
@@ -48,7 +49,8 @@ from benchbench.core.frames import frame_points, points_to_columns
 from benchbench.core.keypoints import crop_offset
 from benchbench.data.camera import I420Frame
 from benchbench.plots.video import write_tracked_video
-from benchbench.run.contracts_check import check_step, checked_points
+from benchbench.data.values import name_problem
+from benchbench.run.contracts_check import ContractViolation, check_step, checked_points
 
 PIPELINE_STAGES: tuple[str, ...] = ("read", "crop", "preprocess", "infer", "track")
 T = TypeVar("T")
@@ -141,6 +143,8 @@ class Loop:
     tracker: Tracker
     predict: ImagePredictor
     batch_size: int = 1
+    refiner: Refiner | None = None
+    """Moves the detector's points on the same crops before tracking (its time counts as the infer stage's)."""
     threaded: bool = True
     """Read and crop the next frames in a thread of their own while the current one is detected."""
     read_ahead: int = 1
@@ -254,9 +258,12 @@ class Loop:
     def detect_and_track(self, frames: list[Frame], reset_each: bool) -> list[dict[str, Any]]:
         """Rows of one batch: the detector on all crops at once, then the tracker frame by frame."""
         with self.clock.timing("preprocess"):
-            inputs = self.predict.preprocess(np.stack([frame.sample.image for frame in frames]))
+            images = np.stack([frame.sample.image for frame in frames])
+            inputs = self.predict.preprocess(images)
         with self.clock.timing("infer"):
             raw = checked_points(self.predict.infer(inputs), len(frames), self.who("detector"))
+            if self.refiner is not None:
+                raw = checked_points(self.refiner.refine(images, raw), len(frames), self.who("refiner"))
         rows = []
         for frame, points in zip(frames, raw):
             crop = frame.sample
@@ -271,6 +278,10 @@ class Loop:
     def write_video(self, first: Sample, images: list[np.ndarray], rows: pd.DataFrame) -> Path:
         """The RoI video of one sequence with its tracked points drawn (like Fig. 12 of the paper)."""
         assert self.video_dir is not None
+        # a dataset plugin's sequence name becomes a file name: one with a path in it would write outside the run
+        problem = name_problem(first.meta.sequence, f"{self.names.get('dataset', 'dataset')} on {first.meta.source}: sequence")
+        if problem:
+            raise ContractViolation(problem)
         path = self.video_dir / f"{first.meta.sequence}.mp4"
         return write_tracked_video(images, frame_points(rows, "pred"), rows["verdict"].tolist(), path,
                                    fps=first.meta.fps or 30.0, mm_per_px=first.meta.mm_per_px)

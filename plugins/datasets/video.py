@@ -10,7 +10,7 @@ from typing import Iterator
 
 from benchbench.core.contracts import Dataset, PluginConfig, Sample, SampleMeta
 from benchbench.core.problems import BadInputError, Problem, raise_if_any
-from benchbench.data.values import box_problem, positive_problem
+from benchbench.data.values import box_problem, name_problem, positive_problem
 from benchbench.data.video import VideoError, VideoInfo, iter_video, probe_video
 
 
@@ -55,6 +55,10 @@ class VideoFile(Dataset):
             "fps": positive_problem(settings["fps"], "fps (or 0: the file's own)") if settings["fps"] != 0 else None,
         }
         problems.extend(Problem(Path(config.meta or f"dataset.{key}"), problem) for key, problem in checks.items() if problem)
+        # the name goes into the run folder's file names (<sequence>.mp4)
+        named = name_problem(config.sequence or path.stem, "the sequence's name") if config.path else None
+        if named:
+            problems.append(Problem(Path("dataset.sequence" if config.sequence else config.path), named))
         raise_if_any("video dataset", problems)
         assert info is not None
         self.info = info
