@@ -36,10 +36,15 @@ def without_defaults(key: dict[str, Any], **defaults: Any) -> dict[str, Any]:
     return {k: v for k, v in key.items() if k not in defaults or v != defaults[k]}
 
 
+def held_files(folder: Path) -> list[Path]:
+    """Every file under `folder` but its manifest, sorted."""
+    return sorted(p for p in folder.rglob("*") if p.is_file() and p.name != MANIFEST)
+
+
 def write_manifest(folder: Path) -> None:
     """List every file under `folder` with its size, modification time and SHA-256 in its manifest."""
     entries = {}
-    for path in sorted(p for p in folder.rglob("*") if p.is_file() and p.name != MANIFEST):
+    for path in held_files(folder):
         stat = path.stat()
         entries[path.relative_to(folder).as_posix()] = [stat.st_size, stat.st_mtime_ns, file_sha256(path)]
     (folder / MANIFEST).write_text(json.dumps(entries, indent=0, sort_keys=True))
@@ -65,6 +70,10 @@ def manifest_problem(folder: Path) -> str | None:
         # a file of unchanged size and time is not hashed again, so checking costs milliseconds
         if stat.st_mtime_ns != mtime and file_sha256(path) != digest:
             return f"{path} differs from its manifest"
+    # readers take a folder's files by listing it: a file added after generation would be read as generated
+    unlisted = [name for name in (p.relative_to(folder).as_posix() for p in held_files(folder)) if name not in entries]
+    if unlisted:
+        return f"{folder} holds files its {MANIFEST} does not list: {', '.join(unlisted[:5])}"
     return None
 
 

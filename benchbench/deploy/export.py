@@ -57,25 +57,34 @@ def onnx_path(network: nn.Module, input_size: tuple[int, int], opset: int = DEFA
     return cache_dir() / "onnx" / name
 
 
-def usable_onnx(path: Path) -> bool:
-    """Whether a cached file exists and is a well-formed ONNX model."""
+HASH_KEY = "benchbench.network_hash"
+"""Metadata key of an exported model holding network_hash() of the network it was exported from."""
+
+
+def usable_onnx(path: Path, expected_hash: str | None = None) -> bool:
+    """Whether a cached file exists, is a well-formed ONNX model and (where given) was exported from `expected_hash`."""
     import onnx
 
     if not path.is_file():
         return False
     try:
         onnx.checker.check_model(str(path))
+        metadata = {prop.key: prop.value for prop in onnx.load(str(path), load_external_data=False).metadata_props}
     except Exception:  # onnx raises decode, checker and validation errors of several types
         return False
-    return True
+    # the file name holds a prefix of the hash only, and anyone who can write the cache can name a file so
+    return expected_hash is None or metadata.get(HASH_KEY) == expected_hash
 
 
 def export_onnx(network: nn.Module, input_size: tuple[int, int] = (256, 256), opset: int = DEFAULT_OPSET) -> Path:
     """The ONNX file of an eval-mode network taking N×3×H×W, or N×H×W×3 uint8 for an ImageInput (input_size is W, H);
     exported once per weights hash."""
+    import onnx
+
+    digest = network_hash(network)
     target = onnx_path(network, input_size, opset)
-    # a cached file that does not load (truncated, edited) is exported again, not trusted
-    if usable_onnx(target):
+    # a cached file that does not load (truncated, edited) or holds another network is exported again, not trusted
+    if usable_onnx(target, digest):
         return target
     width, height = input_size
     example = ImageInput.example(input_size) if isinstance(network, ImageInput) else torch.zeros(1, 3, height, width)
@@ -95,6 +104,9 @@ def export_onnx(network: nn.Module, input_size: tuple[int, int] = (256, 256), op
                 dynamic_axes={INPUT_NAME: {0: "batch"}, OUTPUT_NAME: {0: "batch"}},
                 opset_version=opset,
             )
+            model = onnx.load(str(tmp))
+            onnx.helper.set_model_props(model, {HASH_KEY: digest})
+            onnx.save(model, str(tmp))
     finally:
         network.train(was_training)
     return target
