@@ -12,15 +12,25 @@ DATA_KEYS: tuple[str, ...] = ("dataset", "corruption", "limit")
 """Row keys that say which samples a row was measured on (besides the dataset.* and corruption.* options)."""
 
 
+def _data_rank(name: str) -> int | None:
+    """Where a row key naming the data goes among them (dataset, its options, corruption, its options, limit);
+    None for a key that does not name the data."""
+    bare = name.removeprefix("cfg.")
+    axis, _, option = bare.partition(".")
+    if axis in DATA_KEYS:
+        return 2 * DATA_KEYS.index(axis) + bool(option)
+    return None
+
+
 def is_data_key(name: str) -> bool:
     """True for a row key naming the data: the dataset, the corruption, their options and the sample limit."""
-    bare = name.removeprefix("cfg.")
-    return bare in DATA_KEYS or bare.startswith(("dataset.", "corruption."))
+    return _data_rank(name) is not None
 
 
 def data_first(keys: Sequence[str]) -> list[str]:
-    """The row keys with those naming the data first (in their order), so that rows of one data lie together."""
-    return [k for k in keys if is_data_key(k)] + [k for k in keys if not is_data_key(k)]
+    """The row keys with those naming the data first, so that rows of one data lie together."""
+    data = sorted((k for k in keys if is_data_key(k)), key=lambda k: _data_rank(k) or 0)
+    return data + [k for k in keys if not is_data_key(k)]
 
 
 def index_frame(table: pd.DataFrame) -> pd.DataFrame:

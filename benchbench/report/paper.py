@@ -14,7 +14,10 @@ from typing import Any, Callable
 import pandas as pd
 
 from benchbench.metrics.bins import BIN_NAMES
+from benchbench.report.blocks import is_data_key
 from benchbench.report.cells import MISSING, key_text
+from benchbench.report.columns import VARIANT
+from benchbench.report.grouping import config_columns, hashable
 from benchbench.report.tab5 import FPS_METRICS, precision_changes, tab5
 from benchbench.report.tables import bins_figure, load_records, make_table, tab4, write_tables
 
@@ -53,18 +56,53 @@ def records_folders(roots: list[Path]) -> list[Path]:
 
 
 def stills(frame: pd.DataFrame, corruption: str) -> pd.DataFrame:
-    """The records of test stills under one corruption (none: Fig. 9, mixed: Fig. 13)."""
+    """The records of the test stills under one corruption (none: Fig. 9, mixed: Fig. 13).
+
+    Swing sets are other data; where some records read the whole split, those of a `limit` (the speed
+    runs of Tab. 5 read the first 64 stills) are left out, so that every row shares its samples.
+    """
     if frame.empty or "dataset" not in frame.columns:
         return frame.iloc[0:0]
-    return frame[(frame["dataset"] == "synthetic_stills") & (frame["corruption"] == corruption)]
+    chosen = frame[(frame["dataset"] == "synthetic_stills") & (frame["corruption"] == corruption)]
+    if "cfg.dataset.swing_shifts" in chosen.columns:
+        chosen = chosen[chosen["cfg.dataset.swing_shifts"].fillna(0) == 0]
+    if "cfg.limit" in chosen.columns and chosen["cfg.limit"].isna().any():
+        chosen = chosen[chosen["cfg.limit"].isna()]
+    return chosen
+
+
+TAB4_RAW: tuple[str, ...] = ("n_frames", "implausible_rate", *(f"implausible_rate.rule{k}" for k in range(1, 6)))
+"""Tab. 4's columns of the detections themselves, the same under every tracker."""
+TAB4_TRACKED = "disp_rmse_mm"
+"""Tab. 4's column of the tracked result, one per tracker."""
+
+
+def paper_tab4(table: pd.DataFrame) -> pd.DataFrame:
+    """Tab. 4 as a paper sets it: per sequence and detector the frames and implausible shares, and the D RMSE
+    under each tracker side by side (tracker none first: the detector's own points)."""
+    keys = [n for n in table.index.names if n != "tracker"]
+    flat = table.reset_index()
+    raw = flat.drop_duplicates(keys).set_index(keys)[[c for c in TAB4_RAW if c in flat.columns]]
+    trackers = sorted(flat["tracker"].unique(), key=lambda t: (t != "none", t))
+    tracked = flat.set_index([*keys, "tracker"])[TAB4_TRACKED].unstack("tracker")[trackers]
+    tracked.columns = [f"{TAB4_TRACKED}{VARIANT}{t}" for t in trackers]
+    return raw.join(tracked)
 
 
 def speed_runs(frame: pd.DataFrame) -> pd.DataFrame:
-    """The records of speed runs (batch throughput or latency measured): those behind Tab. 5."""
+    """The records behind Tab. 5: those that measured batch throughput or latency, on the one data (dataset,
+    corruption, their options, limit) that the most detector and backend variants ran on."""
     columns = [c for c in (FPS_METRICS["throughput"], FPS_METRICS["latency"]) if c in frame.columns]
     if not columns:
         return frame.iloc[0:0]
-    return frame[frame[columns].notna().any(axis=1)]
+    measured = frame[frame[columns].notna().any(axis=1)]
+    data = [c for c in ("dataset", "corruption", *config_columns(measured)) if c in measured.columns and is_data_key(c)]
+    variants = [c for c in ("detector", "backend", "cfg.backend.precision") if c in measured.columns]
+    if not data or measured.empty:
+        return measured
+    labels = measured[data].astype(object).apply(lambda row: repr(tuple(row)), axis=1)
+    sizes = hashable(measured, variants)[variants].assign(block=labels).drop_duplicates().groupby("block").size()
+    return measured[labels == sizes.idxmax()]
 
 
 def _row_label(index: Any, names: list[str]) -> str:
@@ -126,7 +164,8 @@ def _bins(summary: Summary, frame: pd.DataFrame, figure: str, corruption: str, o
     except (ValueError, KeyError) as exc:
         summary.section(title, [], f"no records for {figure} ({exc})")
         return
-    written = write_tables(table, out, f"{stem}_bins")
+    written = write_tables(table, out, f"{stem}_bins", caption=f"{figure}: share of x-errors in each bin on the "
+                           "synthetic test stills.")
     if figures:
         for point in ("mean3", "P_w", "P_r1"):
             written += bins_figure(data, None, point, out / f"{stem}_bins_{point}")
@@ -148,7 +187,10 @@ def _tab4(summary: Summary, frame: pd.DataFrame, out: Path) -> None:
     except (ValueError, KeyError) as exc:
         summary.section(title, [], f"no records for Tab. 4 ({exc})")
         return
-    summary.section(title, write_tables(table, out, "tab4", best_within="sequence"),
+    written = write_tables(paper_tab4(table), out, "tab4", best_within="sequence", caption="Tab. 4: implausible "
+                           "detections per sequence and detector (share of frames breaking any rule and each rule "
+                           "of Tab. 3), and the error of D under each tracker.")
+    summary.section(title, written,
                     f"{len(table)} rows; the paper's Tab. 4 counts come from its own video: paper value –.")
 
 
@@ -161,7 +203,8 @@ def _tab5(summary: Summary, frame: pd.DataFrame, out: Path) -> None:
     except (ValueError, KeyError) as exc:
         summary.section(title, [], f"no records for Tab. 5 ({exc})")
         return
-    summary.section(title, write_tables(table, out, "tab5"))
+    summary.section(title, write_tables(table, out, "tab5", caption="Tab. 5: size and speed per detector, backend "
+                                        "and precision."))
     ok = frame[frame["status"] == "ok"]
     rows = []
     # sizes do not depend on the run: any ok record of the detector counts (PoseResNet has no speed run)

@@ -134,12 +134,14 @@ def tab4(frame: pd.DataFrame, records: bool = False) -> pd.DataFrame:
     return table
 
 
-def write_tables(table: pd.DataFrame, out_dir: Path, stem: str = "table", best_within: str | None = None) -> list[Path]:
-    """The table as Markdown and LaTeX (readable, rounded, best in bold) and CSV (raw); missing never zero."""
+def write_tables(table: pd.DataFrame, out_dir: Path, stem: str = "table", best_within: str | None = None,
+                 caption: str | None = None) -> list[Path]:
+    """The table as Markdown and LaTeX (readable, rounded, best in bold, the float's caption beginning with
+    `caption`) and CSV (raw); missing never zero."""
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = [out_dir / f"{stem}.md", out_dir / f"{stem}.tex", out_dir / f"{stem}.csv"]
     paths[0].write_text(to_markdown(table, best_within) + "\n")
-    paths[1].write_text(to_latex(table, best_within))
+    paths[1].write_text(to_latex(table, best_within, caption))
     table.to_csv(paths[2], na_rep="")
     return paths
 
