@@ -183,8 +183,33 @@ def test_onnxruntime_int8_is_quantised_calibrated_and_cached(quant_format: str, 
     print(f"int8 {quant_format}: mean {error.mean():.3f} px, max {error.max():.3f} px from fp32")
     # random weights give several comparable heatmap peaks, which quantisation re-weighs: a few px
     assert 0 < error.max() and error.mean() < 5.0, error
+    assert max_int8_weight(predict.model) <= NO_SATURATION
     stamp = predict.model.stat().st_mtime_ns
     assert int8.prepare(detector).model.stat().st_mtime_ns == stamp  # calibrated once
+
+
+def max_int8_weight(model: Path) -> int:
+    """The largest magnitude of any int8 weight tensor of a quantised model."""
+    weights = [onnx.numpy_helper.to_array(init) for init in onnx.load(str(model)).graph.initializer
+               if init.data_type == onnx.TensorProto.INT8 and np.prod(init.dims) > 1]
+    assert weights
+    return max(int(np.abs(w.astype(np.int32)).max()) for w in weights)
+
+
+NO_SATURATION = 64
+"""Without VNNI, x86 CPUs sum pairs of u8 activation × s8 weight products in saturating 16-bit lanes:
+255·64·2 = 32640 fits, 255·127·2 does not. Weights within ±64 give the same points on every x86 CPU."""
+
+
+def test_onnxruntime_int8_of_the_shipped_lightpointnet_keeps_its_points_without_saturating(labelme_root: Path) -> None:
+    detector = build_plugin("detector", {"name": "lightpointnet"})
+    calibration = {"dataset": {"name": "labelme", "root": str(labelme_root), "split": "train"}, "images": 4}
+    predict = backend("onnxruntime", precision="int8", int8={"calibration": calibration}).prepare(detector)
+    test_split = build_plugin("dataset", {"name": "labelme", "root": str(labelme_root), "split": "test"})
+    inputs = detector.preprocess(np.stack([sample.image for sample in test_split]))
+    error = np.abs(predict(inputs) - backend("onnxruntime").prepare(detector)(inputs))
+    assert error.mean() < 1.0 and error.max() < 2.0, error
+    assert max_int8_weight(predict.model) <= NO_SATURATION
 
 
 def test_onnxruntime_int8_of_the_rewritten_decoder_has_integer_convs_only(labelme_root: Path) -> None:

@@ -41,6 +41,10 @@ class QuantSettings:
     """uint8 (asymmetric, ORT CPU's u8s8 kernels) or int8 (TensorRT wants int8)."""
     symmetric: bool = False
     """Symmetric activation ranges (zero point 0), as TensorRT's explicit quantisation needs."""
+    reduce_range: bool = True
+    """7-bit weights. x86 CPUs without VNNI multiply u8 activations by s8 weights in pairs summed into a
+    saturating 16-bit lane (255·127·2 > 32767), which moves LightPointNet's points by pixels there; with
+    7-bit weights the pair sum fits, so an int8 model gives the same points on every x86 CPU."""
     float_output_layer: bool = True
     """Keep the last quantisable layer (the heatmap logits before the soft-argmax, or the regression
     output) in float: 8-bit logits move the soft-argmax by pixels, and the layer costs little."""
@@ -207,6 +211,7 @@ def quantize_int8(model: Path, settings: QuantSettings, calibration: Calibration
                 activation_type=activation,
                 weight_type=QuantType.QInt8,
                 calibrate_method=method,
+                reduce_range=settings.reduce_range,
                 nodes_to_exclude=[*(output_layers(prepared, settings.ops) if settings.float_output_layer else []),
                                   *light_layers(prepared, settings.ops, settings.min_macs_share)],
                 extra_options=extra,

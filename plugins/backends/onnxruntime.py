@@ -57,6 +57,8 @@ class Int8Config:
     min_macs_share: float = 0.01
     """Quantise only the layers with at least this share of the network's multiply-adds (0: all of `ops`):
     LightPointNet's decoder in int8, its small encoder layers in float, for points within 0.03 px of fp32."""
+    reduce_range: bool = True
+    """7-bit weights: the same points on every x86 CPU (8-bit weights saturate on CPUs without VNNI)."""
     calibration: CalibrationConfig = field(default_factory=CalibrationConfig)
 
 
@@ -126,7 +128,8 @@ def int8_model(detector: LearnedDetector, model: Path, int8: Int8Config, activat
     (the crops to what the model takes)."""
     settings = QuantSettings(format=int8.format, per_channel=int8.per_channel, ops=tuple(int8.ops),
                              method=int8.method, activation=activation, symmetric=symmetric,
-                             float_output_layer=int8.float_output_layer, min_macs_share=int8.min_macs_share)
+                             float_output_layer=int8.float_output_layer, min_macs_share=int8.min_macs_share,
+                             reduce_range=int8.reduce_range)
     return quantize_int8(model, settings, calibration_for(detector, int8.calibration, preprocess))
 
 

@@ -55,14 +55,16 @@ def frame_keypoints(scene: Scene, pose: Pose | None = None, wheel_point: str = D
 def lateral_mm_per_px(scene: Scene, pose: Pose | None = None) -> float:
     """Millimetres per pixel along the track's lateral axis at P_r1: the scale for D in the full frame.
 
-    It differs a little from depth / focal where the camera looks at the points obliquely.
+    It differs a little from depth / focal where the camera looks at the points obliquely. Rounded to
+    float32, as the keypoints are: the last bits of a float64 projection differ between the BLAS
+    kernels of different CPUs (OpenBLAS's Haswell and SkylakeX ones), and the labels may not.
     """
     pose = pose or Pose()
     p = scene.params
     points = keypoints_3d(p.rail, p.wheel, pose.wheel_dx, pose.wheel_dy)[1]
     step = np.array([[0.5, 0.0, 0.0]])
     x = pose_camera(scene, pose).project(np.concatenate([points - step, points + step]))[:, 0]
-    return float(1.0 / abs(x[1] - x[0]))
+    return float(np.float32(1.0 / abs(x[1] - x[0])))
 
 
 def _area(polygons: np.ndarray) -> np.ndarray:
