@@ -22,7 +22,7 @@ from benchbench.data.labelme import ImageError, read_image, write_image
 from benchbench.core.problems import Problem, raise_if_any
 from benchbench.data.video import VideoError, VideoWriter, iter_video, probe_video
 from benchbench.core.keypoints import crop_offset
-from benchbench.data.values import box_problem, name_problem, outside_problem, positive_problem
+from benchbench.data.values import box_outside_problem, box_problem, name_problem, outside_problem, positive_problem
 
 META = "meta.json"
 GT = "gt.csv"
@@ -205,6 +205,10 @@ def read_sequence(folder: Path, problems: list[Problem]) -> SequenceRecord | Non
     outside = outside_problem(points, *size)
     if outside:
         problems.append(Problem(folder / GT, f"full-frame {outside}"))
+        return None
+    beyond = box_outside_problem(meta.get("roi_box"), *size)
+    if beyond:
+        problems.append(Problem(folder / META, beyond))
         return None
     return SequenceRecord(folder, meta, points, times, corner, video, frame_files if video is None else None)
 

@@ -48,6 +48,16 @@ def box_problem(value: Any, key: str = "roi_box") -> str | None:
     return f"{key} must be [x, y, w, h] of finite numbers with w, h > 0, got {value!r}"
 
 
+def box_outside_problem(box: Any, width: int, height: int, key: str = "roi_box") -> str | None:
+    """None for no box or a box (checked by box_problem) inside a width×height frame, else what `key` must be."""
+    if not box:
+        return None
+    x, y, w, h = box
+    if x >= 0 and y >= 0 and x + w <= width and y + h <= height:
+        return None
+    return f"{key} {list(box)!r} lies outside the {width}×{height} frame; expected x, y >= 0, x + w <= {width} and y + h <= {height}"
+
+
 def outside_problem(points: np.ndarray, width: int, height: int) -> str | None:
     """None where every (x, y) is finite and inside a width×height image (within COORDINATE_MARGIN_PX), else which are not."""
     points = np.asarray(points, dtype=np.float64).reshape(-1, 2)

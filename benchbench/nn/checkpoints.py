@@ -82,8 +82,8 @@ def read_checkpoint(path: str | Path) -> dict[str, Any]:
     if not target.is_file():
         raise FileNotFoundError(f"checkpoint {target} does not exist")
     payload = load_weights_only(target)
-    if not isinstance(payload, dict) or "meta" not in payload or "state_dict" not in payload:
-        raise CheckpointMismatch(f"{target} is not a benchbench checkpoint (no 'meta'/'state_dict')")
+    if not isinstance(payload, dict) or "meta" not in payload or not isinstance(payload.get("state_dict"), dict):
+        raise CheckpointMismatch(f"{target} is not a benchbench checkpoint (no 'meta' and 'state_dict' object)")
     return payload
 
 
@@ -105,7 +105,10 @@ def load_into(network: nn.Module, path: str | Path, input_shape: tuple[int, int,
     (or what its `after_growing()` makes of them).
     """
     payload = read_checkpoint(path)
-    meta = checkpoint_meta(payload)
+    try:
+        meta = checkpoint_meta(payload)
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:  # a 'meta' of other keys or types
+        raise CheckpointMismatch(f"checkpoint {path} has no usable 'meta' ({type(exc).__name__}: {exc})") from None
     expected = network_class_name(network)
     parent = getattr(type(network), "grows_from", None)
     growing = grow and parent is not None and meta.network_class == f"{parent.__module__}.{parent.__qualname__}"
@@ -122,8 +125,12 @@ def load_into(network: nn.Module, path: str | Path, input_shape: tuple[int, int,
     unknown = sorted(set(payload["state_dict"]) - set(reference))
     if growing and unknown:
         raise CheckpointMismatch(f"checkpoint {path} has weights {unknown[:3]} that {expected} does not")
-    weights = {k: v.to(reference[k].dtype) if k in reference else v for k, v in payload["state_dict"].items()}
-    network.load_state_dict(weights, strict=not growing)
+    try:
+        weights = {k: v.to(reference[k].dtype) if k in reference else v for k, v in payload["state_dict"].items()}
+        network.load_state_dict(weights, strict=not growing)
+    except (RuntimeError, AttributeError, TypeError) as exc:  # torch's missing, unexpected or misshapen tensors
+        said = "; ".join(line.strip() for line in str(exc).splitlines() if line.strip())
+        raise CheckpointMismatch(f"checkpoint {path} does not fit {expected}: {said[:400]}") from None
     if growing and hasattr(network, "after_growing"):
         network.after_growing()
     return meta

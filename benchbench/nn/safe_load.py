@@ -27,9 +27,11 @@ def load_weights_only(path: str | Path) -> Any:
     except pickle.UnpicklingError as exc:
         raise CheckpointRefused(f"checkpoint {target} refused: not tensors and plain data only "
                                 f"({unsupported_global(exc)}); benchbench loads weights-only checkpoints") from None
-    except (RuntimeError, EOFError, OSError) as exc:  # a truncated or foreign file: torch's zip reader fails
+    # a truncated or foreign file: torch's zip reader fails with RuntimeError, a text file as the legacy
+    # format with KeyError, others with whatever their bytes make of its parser
+    except Exception as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise CheckpointRefused(f"checkpoint {target} is not a readable torch file: {first}") from None
+        raise CheckpointRefused(f"checkpoint {target} is not a readable torch file: {type(exc).__name__}: {first}") from None
 
 
 def unsupported_global(exc: pickle.UnpicklingError) -> str:
