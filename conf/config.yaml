@@ -1,4 +1,4 @@
-# benchbench: one run = dataset × corruption × [roi] × detector × backend × tracker.
+# benchbench: one run = dataset × corruption × [roi] × detector × [refiner] × backend × tracker.
 # Every plugin's defaults live in its own Config dataclass (stored in Hydra's ConfigStore);
 # a YAML file in conf/<axis>/ with the same name would override them.
 defaults:
@@ -7,6 +7,7 @@ defaults:
   - corruption: none
   - roi: ground_truth
   - detector: lightpointnet
+  - refiner: none
   - backend: pytorch
   - tracker: rule_engine
   - _self_

@@ -203,6 +203,22 @@ class LearnedDetector(Detector):
         return None
 
 
+# --- refiner ---------------------------------------------------------------------------------
+
+class Refiner(Plugin):
+    """refine(images N×H×W×3 uint8 RGB, points N×3×2) -> N×3×2: the detector's points moved by what the full-resolution crops show.
+
+    It runs right after the detector, on the crops the detector saw; NaN points stay NaN.
+    """
+
+    def refine(self, images: np.ndarray, points: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def complexity(self) -> dict[str, float]:
+        """params / macs / flops per image (all three points), added to the detector's; empty where not applicable."""
+        return {}
+
+
 # --- backend ---------------------------------------------------------------------------------
 
 class BackendUnavailable(RuntimeError):

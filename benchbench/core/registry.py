@@ -17,6 +17,7 @@ from benchbench.core.contracts import (
     Detector,
     Plugin,
     PluginConfig,
+    Refiner,
     RoiLocator,
     Tracker,
 )
@@ -24,13 +25,14 @@ from benchbench.core.contracts import (
 AXES: dict[str, tuple[str, type[Plugin]]] = {
     "dataset": ("benchbench.datasets", Dataset),
     "detector": ("benchbench.detectors", Detector),
+    "refiner": ("benchbench.refiners", Refiner),
     "tracker": ("benchbench.trackers", Tracker),
     "corruption": ("benchbench.corruptions", Corruption),
     "roi": ("benchbench.roi", RoiLocator),
     "backend": ("benchbench.backends", Backend),
 }
 """Config group name -> (entry-point group, base class its plugins derive from)."""
-PIPELINE_AXES: tuple[str, ...] = ("dataset", "corruption", "roi", "detector", "backend", "tracker")
+PIPELINE_AXES: tuple[str, ...] = ("dataset", "corruption", "roi", "detector", "refiner", "backend", "tracker")
 """The axes in the order data flows through them."""
 
 

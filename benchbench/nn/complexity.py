@@ -20,7 +20,7 @@ from typing import Any
 import torch
 from torch import nn
 
-from benchbench.core.contracts import Detector, LearnedDetector
+from benchbench.core.contracts import Detector, LearnedDetector, Refiner
 
 NORM_MACS_PER_ELEMENT = 2
 """Normalisation as evaluated unfused, (x − mean) · (gamma / std) + beta: two multiply-adds per
@@ -107,3 +107,13 @@ def detector_complexity(detector: Detector) -> dict[str, float]:
         width, height = detector.input_size or (256, 256)
         return count_complexity(detector.network(), (1, 3, height, width))
     return detector.complexity()
+
+
+def pipeline_complexity(detector: Detector, refiner: Refiner) -> dict[str, float]:
+    """The detector's figures with the refiner's added to them, and the refiner's own as refiner.<figure>."""
+    figures = detector_complexity(detector)
+    own = refiner.complexity()
+    for key, value in own.items():
+        figures[key] = figures.get(key, 0.0) + value
+        figures[f"refiner.{key}"] = value
+    return figures

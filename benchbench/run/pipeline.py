@@ -39,6 +39,7 @@ from benchbench.core.contracts import (
     Detector,
     ImagePredictor,
     LearnedDetector,
+    Refiner,
     RoiLocator,
     Sample,
     Tracker,
@@ -142,6 +143,8 @@ class Loop:
     tracker: Tracker
     predict: ImagePredictor
     batch_size: int = 1
+    refiner: Refiner | None = None
+    """Moves the detector's points on the same crops before tracking (its time counts as the infer stage's)."""
     threaded: bool = True
     """Read and crop the next frames in a thread of their own while the current one is detected."""
     read_ahead: int = 1
@@ -255,9 +258,12 @@ class Loop:
     def detect_and_track(self, frames: list[Frame], reset_each: bool) -> list[dict[str, Any]]:
         """Rows of one batch: the detector on all crops at once, then the tracker frame by frame."""
         with self.clock.timing("preprocess"):
-            inputs = self.predict.preprocess(np.stack([frame.sample.image for frame in frames]))
+            images = np.stack([frame.sample.image for frame in frames])
+            inputs = self.predict.preprocess(images)
         with self.clock.timing("infer"):
             raw = checked_points(self.predict.infer(inputs), len(frames), self.who("detector"))
+            if self.refiner is not None:
+                raw = checked_points(self.refiner.refine(images, raw), len(frames), self.who("refiner"))
         rows = []
         for frame, points in zip(frames, raw):
             crop = frame.sample

@@ -28,6 +28,7 @@ from benchbench.core.contracts import (
     ImagePredictor,
     LearnedDetector,
     MissingWeights,
+    Refiner,
     RoiLocator,
     Sample,
     Tracker,
@@ -39,7 +40,7 @@ from benchbench.metrics.bins import nan_points, point_metrics
 from benchbench.metrics.roi import roi_hit_rate
 from benchbench.metrics.sequence import sequence_metrics
 from benchbench.metrics.stills import stills_metrics
-from benchbench.nn.complexity import detector_complexity
+from benchbench.nn.complexity import pipeline_complexity
 from benchbench.run.contracts_check import check_corrupted
 from benchbench.run.label_check import wheel_point_warning
 from benchbench.run.locks import KeyBusy, key_lock
@@ -56,6 +57,7 @@ class Stages:
     corruption: Corruption
     roi: RoiLocator
     detector: Detector
+    refiner: Refiner
     backend: Backend
     tracker: Tracker
 
@@ -168,6 +170,7 @@ def evaluate(stages: Stages, cfg: DictConfig, run_dir: Path) -> tuple[dict[str, 
         tracker=stages.tracker,
         predict=make_predict(stages.detector, stages.backend),
         batch_size=cfg.batch_size,
+        refiner=stages.refiner,
         names=stages.names,
         video_dir=run_dir / "videos" if cfg.output.video else None,
     )
@@ -183,7 +186,7 @@ def evaluate(stages: Stages, cfg: DictConfig, run_dir: Path) -> tuple[dict[str, 
     frames = pd.DataFrame(rows)
     frames = pd.concat([frames] + [full_frame_columns(frames, p) for p in ("gt", "raw", "pred")], axis=1)
     metrics = frame_metrics(frames)
-    metrics.update(detector_complexity(stages.detector))
+    metrics.update(pipeline_complexity(stages.detector, stages.refiner))
     metrics.update(loop.clock.figures())
     if cfg.speed.enabled:
         metrics.update(measure_detector_speed(stages.detector, loop.predict, cfg))

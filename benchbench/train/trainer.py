@@ -537,6 +537,7 @@ Options (Hydra overrides):
 Examples:
   python -m benchbench.train detector=lightpointnet
   python -m benchbench.train roi=yolov3_tiny epochs=12      (RoI calibration: benchbench.train.roi --help)
+  python -m benchbench.train refiner=patch max_minutes=40    (point refinement: refiner=patch --help)
   python -m benchbench.train detector=poseresnet profile=quick out=/tmp/prn
   python -m benchbench.train detector=lightpointnet dataset=labelme dataset.root=/data/wheel
 """
@@ -550,6 +551,11 @@ def main(argv: list[str] | None = None) -> int:
         from benchbench.train.roi import main as train_roi_main
 
         return train_roi_main(args)
+    if any(a.startswith("refiner=") for a in args):
+        # Refiners train on patches around given points, in their own loop.
+        from benchbench.train.refiner import main as train_refiner_main
+
+        return train_refiner_main(args)
     if "-h" in args or "--help" in args:
         print(HELP)
         return 0

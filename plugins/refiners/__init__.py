@@ -1,0 +1,1 @@
+"""Built-in refiners: what moves the detector's points after it (`refiner=`)."""
