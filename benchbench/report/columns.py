@@ -51,6 +51,8 @@ SPECS: dict[str, Column] = {
     "samples": Column("samples", "samples", decimals=0),
     "n_samples": Column("samples", "samples", decimals=0),
     "n_frames": Column("frames", "frames", decimals=0),
+    "miss_nan_rate": Column("NaN points (%)", "NaN points (\\%)", 100, 1, LOW),
+    "n_nan_points": Column("NaN points", "NaN points", decimals=0, better=LOW),
     "implausible_rate": Column("implausible (%)", "implausible (\\%)", 100, 1, LOW),
     "implausible_count": Column("implausible frames", "implausible frames", decimals=0, better=LOW),
     "corrected_rate": Column("corrected (%)", "corrected (\\%)", 100, 1),
