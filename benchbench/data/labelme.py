@@ -9,9 +9,12 @@ LabelMe ignores.
 
 from __future__ import annotations
 
+import io
 import json
 import re
 import struct
+import warnings
+from collections import Counter
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,6 +23,7 @@ from typing import Any
 import cv2
 import numpy as np
 from isal import isal_zlib
+from PIL import Image
 
 from benchbench.core.problems import Problem, raise_if_any
 from benchbench.core.keypoints import POINT_NAMES
@@ -93,6 +97,11 @@ def parse_label(data: dict[str, Any]) -> np.ndarray:
     if len(points) != 3:
         raise LabelError(f"expected 3 point shapes (P_w, P_r1, P_r2), found {len(points)}")
     indices = [_point_index(shape.get("label")) for shape in shapes]
+    if any(i is not None for i in indices) and not all(i is not None for i in indices):
+        # shape order would then put a named point in another's place (P_r1 first read as P_w)
+        labels = [shape.get("label") for shape in shapes]
+        raise LabelError(f"shape labels {labels} name some of {', '.join(POINT_NAMES)} but not all; "
+                         "name each point once, or none (then the shapes' order is P_w, P_r1, P_r2)")
     if all(i is not None for i in indices):
         if sorted(indices) != [0, 1, 2]:
             labels = [shape.get("label") for shape in shapes]
@@ -148,9 +157,33 @@ def label_document(
     return doc
 
 
+MAX_PIXELS = 50_000_000
+"""The most pixels (width × height) an image may declare: far more than a camera frame, and refused before
+decoding, as a PNG of a few MB can declare 32000×32000 pixels (3 GB decoded)."""
+
+
+def size_problem(data: np.ndarray) -> str | None:
+    """What is wrong with the size an image file's header declares (more than MAX_PIXELS), else None."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            with Image.open(io.BytesIO(data)) as image:  # reads the header only
+                width, height = image.size
+    except Image.DecompressionBombError:  # Pillow's own limit, above MAX_PIXELS
+        return f"declares more than {MAX_PIXELS} pixels; benchbench decodes images of at most {MAX_PIXELS}"
+    except Exception:  # a format Pillow does not know: OpenCV's decoding decides
+        return None
+    if width * height > MAX_PIXELS:
+        return f"declares {width}×{height} pixels; benchbench decodes images of at most {MAX_PIXELS}"
+    return None
+
+
 def read_image(path: str | Path) -> np.ndarray:
-    """An 8-bit image file as H×W×3 uint8 RGB; ImageError where it does not decode or has more bits."""
+    """An 8-bit image file as H×W×3 uint8 RGB; ImageError where it does not decode, is too large or has more bits."""
     data = np.fromfile(str(path), dtype=np.uint8)
+    too_large = size_problem(data) if data.size else None
+    if too_large:
+        raise ImageError(too_large)
     # ANYDEPTH keeps 16 bits as 16 bits: plain IMREAD_COLOR would drop the low byte, cutting 12-bit data to 4 bits
     image = cv2.imdecode(data, cv2.IMREAD_COLOR | cv2.IMREAD_ANYDEPTH) if data.size else None
     if image is None:
@@ -238,7 +271,12 @@ def scan_split(root: str | Path, split: str, suffix: str = "256", check_images: 
             problems.append(Problem(folder, f"folder missing; {layout_help(root, split, suffix)}"))
     raise_if_any(f"LabelMe split {split!r} under {root}", problems)
 
-    images = {p.stem: p for p in sorted(images_dir.iterdir()) if p.suffix.lower() in IMAGE_SUFFIXES}
+    found = [p for p in sorted(images_dir.iterdir()) if p.suffix.lower() in IMAGE_SUFFIXES]
+    images = {p.stem: p for p in found}
+    for stem in sorted(stem for stem, count in Counter(p.stem for p in found).items() if count > 1):
+        twins = [p.name for p in found if p.stem == stem]  # one label, two images: which one it labels is unknown
+        problems.append(Problem(images_dir / twins[0], f"images {', '.join(twins)} share the stem {stem!r}; "
+                                                           "keep one image per label"))
     labels = {p.stem: p for p in sorted(labels_dir.iterdir()) if p.suffix.lower() == ".json"}
     if not images and not labels:
         problems.append(Problem(images_dir, f"no images and no labels; {layout_help(root, split, suffix)}"))

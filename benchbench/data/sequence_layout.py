@@ -29,6 +29,8 @@ GT = "gt.csv"
 VIDEO_NAMES: tuple[str, ...] = ("video.mp4", "video.avi")
 FRAMES_DIR = "frames"
 POINT_COLUMNS: tuple[str, ...] = ("x_w", "y_w", "x_r1", "y_r1", "x_r2", "y_r2")
+MAX_TIME_STEP_FRAMES = 10
+"""The longest step of gt.csv's time_s between two rows, in frame intervals (1 / fps): a camera dropping nine frames."""
 GT_COLUMNS: tuple[str, ...] = ("frame", "time_s", *POINT_COLUMNS, "d_mm", "speed_kmh", "corner_case")
 
 
@@ -162,6 +164,14 @@ def _read_gt(path: Path, fps: float, problems: list[Problem]) -> tuple[np.ndarra
         return None
     if not np.isfinite(times).all():
         problems.append(Problem(path, "time_s must be finite"))
+        return None
+    steps = np.diff(times)
+    # speeds and the tracker's rules divide by these steps: a repeat, a step back or a jump makes them wrong
+    if len(steps) and not ((steps > 0).all() and (steps <= MAX_TIME_STEP_FRAMES / fps).all()):
+        bad = int(np.flatnonzero((steps <= 0) | (steps > MAX_TIME_STEP_FRAMES / fps))[0])
+        problems.append(Problem(path, f"time_s must increase by more than 0 and at most {MAX_TIME_STEP_FRAMES} frames "
+                                      f"({MAX_TIME_STEP_FRAMES / fps:g} s at {fps:g} fps) per row; frame {bad + 1} has "
+                                      f"{float(times[bad + 1])!r} after {float(times[bad])!r}"))
         return None
     if not np.array_equal(frames, np.arange(len(frames))):
         problems.append(Problem(path, "frame column must count 0, 1, 2, ... one row per frame"))
