@@ -13,6 +13,7 @@ import torch
 
 from benchbench.core.config import build_plugin
 from benchbench.nn.complexity import count_complexity
+from benchbench.nn.cpu import bf16_supported
 from benchbench.nn.detector import to_input
 from benchbench.nn.lightpointnet import LightPointNetSkip
 from benchbench.core.contracts import Backend, BackendUnavailable
@@ -22,7 +23,6 @@ from benchbench.deploy.export import INPUT_NAME, OUTPUT_NAME, export_onnx, netwo
 from benchbench.deploy.image_input import ImageInput
 from benchbench.core.registry import get_plugin_class
 from benchbench.run.speed import measure_speed
-from benchbench_plugins.backends.pytorch import bf16_supported
 from benchbench_plugins.backends.tensorrt import missing_requirements
 from support.tiny_detectors import lightpointnet_detector, sketches, tiny_detector
 

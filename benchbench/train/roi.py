@@ -30,6 +30,7 @@ from benchbench.core.contracts import Sample
 from benchbench.core.paths import atomic_path, cache_dir
 from benchbench.metrics.roi import roi_hit_rate
 from benchbench.nn.checkpoints import CheckpointMeta, export_weights
+from benchbench.nn.cpu import training_bf16
 from benchbench.train.epochs import RESUME_FILE, check_same_run, read_resume, save_epoch
 from benchbench.nn.yolov3_tiny import DEFAULT_ANCHORS, INPUT_SIZE, YoloV3Tiny, resize_frame, yolo_loss
 
@@ -56,6 +57,7 @@ class TrainRoiConfig:
     brightness: float = 0.3
     """Augmentation: random gain in [1 − b, 1 + b]."""
     bf16: bool = True
+    """bfloat16 autocast where the CPU has bf16 kernels (elsewhere fp32, said so)."""
     threads: int = 0
     """torch threads (0: torch's default)."""
     run_dir: str = ""
@@ -206,6 +208,7 @@ def train(config: TrainRoiConfig) -> dict[str, Any]:
             train={"command": f"python -m {program}", "config": asdict(config), "options": options(config)},
         )
 
+    bf16 = training_bf16(config.bf16, program)
     for epoch in range(state["epoch"], config.epochs):
         model.train()
         rng = np.random.default_rng([config.seed, epoch])
@@ -214,7 +217,7 @@ def train(config: TrainRoiConfig) -> dict[str, Any]:
         for start in tqdm(range(0, len(order), config.batch), desc=f"epoch {epoch + 1}/{config.epochs}", leave=False):
             index = order[start : start + config.batch]
             images, boxes = augment(train_arrays["images"][index], train_boxes[index], config, rng)
-            with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
+            with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
                 heads = model(torch.from_numpy(images).to(memory_format=torch.channels_last))
             loss = yolo_loss(heads, torch.from_numpy(boxes), anchors, model.anchor_masks())
             optimizer.zero_grad(set_to_none=True)

@@ -24,7 +24,8 @@ from torch import nn
 from tqdm import tqdm
 
 from benchbench.data.augment import AugmentConfig, Augmenter, PaperAugmentation
-from benchbench.nn.checkpoints import CheckpointMeta, load_into, read_checkpoint
+from benchbench.nn.checkpoints import CheckpointMeta, load_into, read_checkpoint, save_checkpoint
+from benchbench.nn.cpu import training_bf16
 from benchbench.train.epochs import RESUME_FILE, check_same_run, read_resume, save_epoch
 from benchbench.core.config import build_plugin, register_configs
 from benchbench.core.keypoints import CROP_SIZE, HEATMAP_STRIDE, pixel_to_cell
@@ -93,12 +94,16 @@ class TrainConfig:
     schedule; a network of another class or input shape is refused, except the class a network
     grows from (a LightPointNet checkpoint for lightpointnet_skip). Ignored when resuming."""
     bf16: bool = True
-    """bfloat16 autocast for forward and backward (faster on CPUs with AVX-512 BF16 / AMX)."""
+    """bfloat16 autocast for forward and backward where the CPU has bf16 kernels (AVX-512 BF16 / AMX): faster
+    there; elsewhere training runs in fp32 and says so."""
     channels_last: bool = True
     threads: int = 0
     """torch threads (0: torch's default)."""
     workers: int = 1
     """Background processes preparing augmented batches (0: augment in the training process)."""
+    checkpoint_s: float = 60.0
+    """Seconds between the writes of last.pt within an epoch (also written after a run's first step, at
+    each epoch's end and on Ctrl-C), so that a stopped run resumes where it was."""
     sigma: float = 2.0
     """Gaussian heatmap target width in heatmap cells (heatmap objectives and the regulariser)."""
     heatmap_weight: float = 1.0
@@ -399,7 +404,8 @@ def train(cfg: DictConfig, command: str = "") -> Path:
         check_same_run(payload, out, "benchbench.train", name, data_fingerprint)
         net.load_state_dict(payload["state_dict"])
         state = payload["train_state"]
-        print(f"resuming from {out / RESUME_FILE} after epoch {state['epoch']}", file=sys.stderr)
+        within = f", step {state['epoch_step']} of epoch {state['epoch'] + 1}" if state.get("epoch_step") else ""
+        print(f"resuming from {out / RESUME_FILE} after epoch {state['epoch']}{within}", file=sys.stderr)
     elif cfg.init:
         try:
             start = load_into(net, Path(cfg.init).expanduser(), (3, CROP_SIZE, CROP_SIZE), grow=True)
@@ -415,6 +421,7 @@ def train(cfg: DictConfig, command: str = "") -> Path:
                    "objective": cls.objective},
         )
 
+    bf16 = training_bf16(cfg.bf16, "benchbench.train")
     first_epoch_of_stage = 0
     for stage_index, stage in enumerate(stages):
         stage_end = first_epoch_of_stage + stage.epochs
@@ -441,60 +448,80 @@ def train(cfg: DictConfig, command: str = "") -> Path:
             scheduler = torch.optim.lr_scheduler.MultiStepLR(optimizer, milestones(profile, stage.epochs), profile.gamma)
             for _ in range(state["epoch"] - first_epoch_of_stage):
                 scheduler.step()
-        while state["epoch"] < stage_end:
-            epoch = state["epoch"]
-            if profile.max_steps and state["step"] >= profile.max_steps:
-                break
-            started = time.perf_counter()
-            set_trainable(net, stage)
-            order = batches(len(train_split.images), profile.batch_size, np.random.default_rng([cfg.seed, epoch]))
-            losses = []
-            progress = f", {spent.get(stage.name, 0) / 60:.1f}/{budget / 60:.1f} min" if budget else f"/{stage.epochs}"
-            bar = tqdm(epoch_batches(train_split, augment, order, cfg.seed, epoch, cfg.workers), total=len(order),
-                       desc=f"{name} {stage.name} epoch {epoch - first_epoch_of_stage + 1}{progress}", unit="step",
-                       mininterval=1.0 if sys.stderr.isatty() else 30.0)
-            last_val = state["history"][-1]["val"][SELECTION_METRIC] if state["history"] else float("nan")
-            for images, keypoints in bar:
-                step_started = time.perf_counter()
-                if budget:
-                    for group in optimizer.param_groups:
-                        group["lr"] = budget_rate(profile, spent.get(stage.name, 0.0) / budget)
-                x = as_batch(images, cfg.channels_last)
-                with torch.autocast("cpu", dtype=torch.bfloat16, enabled=cfg.bf16):
-                    loss = stage.loss(net, x, torch.from_numpy(keypoints), loss_options)
-                optimizer.zero_grad(set_to_none=True)
-                loss.backward()
-                optimizer.step()
-                losses.append(float(loss.detach()))
-                state["step"] += 1
-                bar.set_postfix(loss=f"{np.mean(losses[-50:]):.4g}", val_err=f"{last_val:.2f}px")
-                spent[stage.name] = spent.get(stage.name, 0.0) + time.perf_counter() - step_started
-                if profile.max_steps and state["step"] >= profile.max_steps or budget and spent[stage.name] >= budget:
+
+        def save_resume() -> None:
+            # mid-epoch: the weights after the epoch's last finished step, resumed from the next batch
+            last = state["history"][-1]["val"] if state["history"] else {}
+            save_checkpoint(out / RESUME_FILE, net, meta_for(state["epoch"], last), train_state=state, stage=stage.name,
+                            optimizer=optimizer.state_dict())
+
+        saved_at = -float("inf")  # the first step of a run is saved at once: a run stopped early still resumes
+        try:
+            while state["epoch"] < stage_end:
+                epoch = state["epoch"]
+                if profile.max_steps and state["step"] >= profile.max_steps:
                     break
-            bar.close()
-            if scheduler is not None:
-                scheduler.step()
-            metrics = validate(net, stage, val_split, cfg)
-            # A spent budget ends the stage, whatever its epoch count.
-            state["epoch"] = stage_end if budget and spent[stage.name] >= budget else epoch + 1
-            entry = {"epoch": epoch + 1, "stage": stage.name, "loss": float(np.mean(losses)),
-                     "seconds": time.perf_counter() - started, "lr": optimizer.param_groups[0]["lr"],
-                     "val": metrics}
-            state["history"].append(entry)
-            best = state["best"].get(stage.name)
-            improved = best is None or metrics[SELECTION_METRIC] < best[SELECTION_METRIC]
-            if improved:
-                state["best"][stage.name] = metrics
-            best_files = [f"best_{stage.name}.pt"] + (["best.pt"] if stage_index == len(stages) - 1 else [])
-            save_epoch(out, net, meta_for(epoch + 1, metrics), best_files if improved else [], train_state=state,
-                       stage=stage.name, optimizer=optimizer.state_dict())
-            tqdm.write(
-                f"{name} {stage.name} epoch {epoch - first_epoch_of_stage + 1}: loss {entry['loss']:.4g}, "
-                f"val x-error {metrics[SELECTION_METRIC]:.2f} px, 0-1 px {metrics['bin_0_1.mean3']:.1%}, "
-                f"miss {metrics['bin_gt_20.mean3']:.1%}, {entry['seconds']:.0f} s"
-                + ("  (best)" if state["best"][stage.name] is metrics else ""),
-                file=sys.stderr,
-            )
+                started = time.perf_counter()
+                set_trainable(net, stage)
+                order = batches(len(train_split.images), profile.batch_size, np.random.default_rng([cfg.seed, epoch]))
+                done = state.setdefault("epoch_step", 0)  # batches of this epoch trained before a stop
+                losses = []
+                progress = f", {spent.get(stage.name, 0) / 60:.1f}/{budget / 60:.1f} min" if budget else f"/{stage.epochs}"
+                bar = tqdm(epoch_batches(train_split, augment, order[done:], cfg.seed, epoch, cfg.workers), total=len(order),
+                           initial=done, desc=f"{name} {stage.name} epoch {epoch - first_epoch_of_stage + 1}{progress}",
+                           unit="step", mininterval=1.0 if sys.stderr.isatty() else 30.0)
+                last_val = state["history"][-1]["val"][SELECTION_METRIC] if state["history"] else float("nan")
+                for images, keypoints in bar:
+                    step_started = time.perf_counter()
+                    if budget:
+                        for group in optimizer.param_groups:
+                            group["lr"] = budget_rate(profile, spent.get(stage.name, 0.0) / budget)
+                    x = as_batch(images, cfg.channels_last)
+                    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+                        loss = stage.loss(net, x, torch.from_numpy(keypoints), loss_options)
+                    optimizer.zero_grad(set_to_none=True)
+                    loss.backward()
+                    optimizer.step()
+                    losses.append(float(loss.detach()))
+                    state["step"] += 1
+                    state["epoch_step"] += 1
+                    bar.set_postfix(loss=f"{np.mean(losses[-50:]):.4g}", val_err=f"{last_val:.2f}px")
+                    spent[stage.name] = spent.get(stage.name, 0.0) + time.perf_counter() - step_started
+                    if time.monotonic() - saved_at >= cfg.checkpoint_s:
+                        save_resume()
+                        saved_at = time.monotonic()
+                    if profile.max_steps and state["step"] >= profile.max_steps or budget and spent[stage.name] >= budget:
+                        break
+                bar.close()
+                if scheduler is not None:
+                    scheduler.step()
+                metrics = validate(net, stage, val_split, cfg)
+                # A spent budget ends the stage, whatever its epoch count.
+                state["epoch"] = stage_end if budget and spent[stage.name] >= budget else epoch + 1
+                state["epoch_step"] = 0
+                entry = {"epoch": epoch + 1, "stage": stage.name, "loss": float(np.mean(losses)) if losses else float("nan"),
+                         "seconds": time.perf_counter() - started, "lr": optimizer.param_groups[0]["lr"],
+                         "val": metrics}
+                state["history"].append(entry)
+                best = state["best"].get(stage.name)
+                improved = best is None or metrics[SELECTION_METRIC] < best[SELECTION_METRIC]
+                if improved:
+                    state["best"][stage.name] = metrics
+                best_files = [f"best_{stage.name}.pt"] + (["best.pt"] if stage_index == len(stages) - 1 else [])
+                save_epoch(out, net, meta_for(epoch + 1, metrics), best_files if improved else [], train_state=state,
+                           stage=stage.name, optimizer=optimizer.state_dict())
+                tqdm.write(
+                    f"{name} {stage.name} epoch {epoch - first_epoch_of_stage + 1}: loss {entry['loss']:.4g}, "
+                    f"val x-error {metrics[SELECTION_METRIC]:.2f} px, 0-1 px {metrics['bin_0_1.mean3']:.1%}, "
+                    f"miss {metrics['bin_gt_20.mean3']:.1%}, {entry['seconds']:.0f} s"
+                    + ("  (best)" if state["best"][stage.name] is metrics else ""),
+                    file=sys.stderr,
+                )
+        except KeyboardInterrupt:
+            save_resume()
+            print(f"benchbench.train: stopped in epoch {state['epoch'] + 1} after step {state['step']}; "
+                  f"{out / RESUME_FILE} written: run the same command again to resume", file=sys.stderr)
+            raise SystemExit(130) from None  # the shell's status for a Ctrl-C
         first_epoch_of_stage = stage_end
         payload = None
     return out / "best.pt"

@@ -15,13 +15,9 @@ import torch
 
 from benchbench.core.contracts import Backend, BackendUnavailable, ImagePredictor, LearnedDetector, PluginConfig, Predictor
 from benchbench.deploy.image_input import ImageInput, image_batch
+from benchbench.nn.cpu import bf16_supported
 
 PRECISIONS: tuple[str, ...] = ("fp32", "bf16")
-
-
-def bf16_supported() -> bool:
-    """True where oneDNN has bf16 kernels for this CPU (avx512_bf16 or AMX)."""
-    return bool(torch.backends.mkldnn.is_available() and torch.ops.mkldnn._is_mkldnn_bf16_supported())
 
 
 class TorchPredictor:
