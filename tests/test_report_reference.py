@@ -64,3 +64,24 @@ def test_a_record_from_before_an_option_existed_matches_its_default_only() -> No
     assert same_data(run, stills).iloc[0]
     run["cfg.dataset.wheel_point"] = "inner_face"
     assert not same_data(run, stills).any()
+
+
+@pytest.mark.slow
+def test_a_default_run_of_a_detector_without_weights_gets_its_reference_row_under_its_own_tracker(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A default run (tracker=rule_engine) of PoseResNet is unavailable here; the reference benchmark ran it with
+    tracker=none, and the report shows that record as what it is."""
+    monkeypatch.setenv("BENCHBENCH_CACHE", str(tmp_path / "cache"))
+    out = tmp_path / "results"
+    run = run_benchbench(Path(sys.executable), "detector=poseresnet", "limit=2", f"output.dir={out}", cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    [record] = [json.loads(p.read_text()) for p in (out / "records").glob("*.json")]
+    assert (record["status"], record["axes"]["tracker"]) == ("unavailable", "rule_engine")
+
+    report = run_benchbench(Path(sys.executable), str(out), "--no-figures", cwd=tmp_path, module="benchbench.report")
+    assert report.returncode == 0, report.stderr
+    table = pd.read_csv(out / "report" / "table.csv")
+    [row] = table.to_dict("records")
+    assert (row["detector"], row["source"]) == ("poseresnet", "reference")
+    assert row["tracker"] == "none"  # the tracker it was measured with, not the run's
+    assert row["bin_0_1.mean3"] == pytest.approx(reference_mean3("poseresnet"))

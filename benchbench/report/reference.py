@@ -49,19 +49,29 @@ def as_written(value: object, column: str, defaults: dict[str, object]) -> str:
     return canonical(defaults[option]) if option in defaults else "unset"
 
 
-def same_data(run: pd.Series, reference: pd.DataFrame) -> pd.Series:
-    """Which reference rows share the run's axes and dataset options (its record limit aside).
+def same_data(run: pd.Series, reference: pd.DataFrame, matched: tuple[str, ...] = MATCHED) -> pd.Series:
+    """Which reference rows share the run's `matched` axes and dataset options (its record limit aside).
 
     A record without a value for an option was written before the option existed, so at its default.
     """
     match = pd.Series(True, index=reference.index)
     defaults = option_defaults("dataset", str(run.get("dataset")))
-    for column in [*MATCHED, *(c for c in run.index if c.startswith("cfg.dataset."))]:
+    for column in [*matched, *(c for c in run.index if c.startswith("cfg.dataset."))]:
         if column in run.index and not column.startswith(NO_EFFECT):
             values = reference[column] if column in reference.columns else pd.Series(None, index=reference.index)
             written = values.astype(object).map(lambda v, c=column: as_written(v, c, defaults))
             match &= written == as_written(run[column], column, defaults)
     return match
+
+
+def reference_for(run: pd.Series, candidates: pd.DataFrame) -> pd.DataFrame:
+    """The reference records of an unavailable run: those of its detector on the same data under its tracker,
+    else under any tracker (the reference benchmark runs the baselines with tracker=none); each row keeps its
+    own tracker, so that what it shows is what was measured."""
+    same = candidates[same_data(run, candidates)]
+    if same.empty:
+        same = candidates[same_data(run, candidates, tuple(a for a in MATCHED if a != "tracker"))]
+    return same
 
 
 def with_reference_rows(frame: pd.DataFrame, reference: pd.DataFrame) -> pd.DataFrame:
@@ -74,7 +84,7 @@ def with_reference_rows(frame: pd.DataFrame, reference: pd.DataFrame) -> pd.Data
     ok_detectors = set(frame.loc[frame["status"] == "ok", "detector"])
     wanted = frame[(frame["status"] == "unavailable") & ~frame["detector"].isin(ok_detectors)]
     candidates = reference[(reference["status"] == "ok") & ~reference["key"].isin(set(frame["key"]))]
-    picked = [candidates[same_data(run, candidates)] for _, run in wanted.iterrows()]
+    picked = [reference_for(run, candidates) for _, run in wanted.iterrows()]
     added = pd.concat(picked).drop_duplicates("key") if picked else candidates.iloc[:0]
     if added.empty:
         return frame
