@@ -288,6 +288,10 @@ class TrackStep:
 class Tracker(Plugin):
     """reset(calibration) once per sequence, then update(points, t) per frame."""
 
+    wants_frames: ClassVar[bool] = False
+    """True where the tracker also sees each frame: the runner then calls update(points, t, frame=image), the image
+    (H×W×3 uint8 RGB) the points are in pixels of — the RoI crop the detector saw."""
+
     def reset(self, calibration: Calibration) -> None:
         raise NotImplementedError
 

@@ -270,10 +270,16 @@ class Loop:
             with self.clock.timing("track"):
                 if reset_each:
                     self.tracker.reset(Calibration(mm_per_px=crop.meta.mm_per_px, fps=crop.meta.fps or 30.0))
-                step = check_step(self.tracker.update(points, crop.meta.time_s), f"{self.who('tracker')} on {crop.meta.source}")
+                step = check_step(self.track(points, crop), f"{self.who('tracker')} on {crop.meta.source}")
                 rows.append(frame_row(crop, frame.box, points, step))
             self.clock.tracked(frame)
         return rows
+
+    def track(self, points: np.ndarray, crop: Sample) -> TrackStep:
+        """The tracker's step on a frame's detected points, with the frame itself where the tracker wants frames."""
+        if self.tracker.wants_frames:
+            return self.tracker.update(points, crop.meta.time_s, frame=crop.image)
+        return self.tracker.update(points, crop.meta.time_s)
 
     def write_video(self, first: Sample, images: list[np.ndarray], rows: pd.DataFrame) -> Path:
         """The RoI video of one sequence with its tracked points drawn (like Fig. 12 of the paper)."""

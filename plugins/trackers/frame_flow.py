@@ -1,0 +1,167 @@
+"""The `frame_flow` tracker: the image shift of the wheel and the rail for the motion, the detector for the level.
+
+It sees each frame's RoI crop beside the points (Tracker.wants_frames). Two bands of the crop are
+registered in x at sub-pixel precision (plugins/trackers/registration.py): the flange's outline
+above P_w, and the rail head about P_r1 and P_r2, which stay in view while the background runs
+past. Each band is matched against a key frame, not the frame before, so that the errors of the
+shifts do not add up into a drift while the key holds; a band whose match falls below
+`min_score` (occlusion, blur) or runs out of its search range takes the current frame as its new
+key.
+
+The three x's are fused by Kalman filters whose prediction is the measured shift (the wheel's
+for x_w, the rail's for x_r1 and x_r2) and whose measurement is the detection: the detector
+sets the level and the images the motion. The detection is gated by the rule engine (Tab. 3): a
+detection it rejects is not used, one it corrects barely. The y's are the rule engine's. A frame
+whose bands cannot be registered keeps the rule engine's verdict, its x's held with a growing
+uncertainty (fired rule `unregistered`); a registered frame whose detection was not used is
+`corrected`: its points moved with the images.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from benchbench.core.contracts import Calibration, PluginConfig, Tracker, TrackStep
+from benchbench.core.plausibility import PlausibilityConfig, RuleCheck, RuleEngine
+from benchbench.core.ranges import ConfigProblem, at_least, between, found, positive
+from benchbench_plugins.trackers.registration import Band, band_shift, prepared
+
+UNREGISTERED = "unregistered"
+"""Fired-rule mark of a frame whose wheel or rail band could not be registered."""
+
+
+@dataclass
+class KeyedBand:
+    """One band's key frame: its prepared image, the band's place in it, and the last shift measured from it."""
+
+    image: np.ndarray
+    band: Band
+    last_dx: float = 0.0
+
+
+class FrameFlowTracker(Tracker):
+    """Fuses the registered shifts of the wheel's and the rail's outlines with the detected points."""
+
+    wants_frames = True
+
+    @dataclass
+    class Config(PluginConfig, PlausibilityConfig):
+        """The rules' gates (PlausibilityConfig), the bands, the registration and the filter's noises."""
+
+        detector_sigma_mm: float = 8.0
+        """Standard deviation of a detected x: how far the detector is trusted for the level."""
+        shift_sigma_px: float = 0.05
+        """Standard deviation of one frame's registered shift increment."""
+        lost_sigma_px: float = 1.0
+        """Per-frame motion uncertainty of a band that could not be registered."""
+        corrected_noise_factor: float = 100.0
+        """Measurement variance × this for a detection the rule engine corrects (between TH1 and TH0)."""
+        min_score: float = 0.4
+        """Lowest normalised correlation at which a band counts as registered."""
+        search_px: int = 4
+        """Largest x-shift searched from the key frame, px."""
+        blur_sigma_px: float = 1.0
+        """Gaussian smoothing before the x-gradient, px."""
+        wheel_band_px: tuple[int, int, int, int] = (-42, 22, -80, -4)
+        """The wheel's band relative to P_w: left, right, top, bottom (the flange's outline above the tip)."""
+        rail_margin_px: int = 12
+        """Columns beyond P_r1 and P_r2 in the rail head's band."""
+        rail_rows_px: tuple[int, int] = (-4, 10)
+        """The rail head's band's top and bottom relative to the rail points' row."""
+
+        def check(self) -> list[ConfigProblem]:
+            """The gates' ranges (PlausibilityConfig), positive noises, a correlation floor in [−1, 1], a search of ≥ 1 px."""
+            return [*super().check(), *found(
+                positive("detector_sigma_mm", self.detector_sigma_mm),
+                positive("shift_sigma_px", self.shift_sigma_px),
+                positive("lost_sigma_px", self.lost_sigma_px),
+                at_least("corrected_noise_factor", self.corrected_noise_factor, 1),
+                between("min_score", self.min_score, -1, 1),
+                at_least("search_px", self.search_px, 1, integer=True),
+                at_least("blur_sigma_px", self.blur_sigma_px, 0),
+            )]
+
+    def __init__(self, config: Config) -> None:
+        super().__init__(config)
+        self.engine = RuleEngine(config)
+        self.reset(Calibration(mm_per_px=1.0))
+
+    def reset(self, calibration: Calibration) -> None:
+        """Start a sequence: the filters start at its first finite detection, the keys at its first frame."""
+        reference = None if calibration.reference is None else np.asarray(calibration.reference, dtype=np.float64).tolist()
+        self.engine.reset(calibration.mm_per_px, calibration.fps, reference)
+        self.detector_var = (self.config.detector_sigma_mm / calibration.mm_per_px) ** 2
+        self.x: np.ndarray | None = None
+        self.variance = np.zeros(3)
+        self.keys: list[KeyedBand | None] = [None, None]
+        self.previous_image: np.ndarray | None = None
+
+    def update(self, points: np.ndarray, t: float, frame: np.ndarray | None = None) -> TrackStep:
+        """This frame's fused points, with the rule engine's verdict (or `corrected` where the images moved them)."""
+        detection = np.asarray(points, dtype=np.float64).reshape(3, 2)
+        gated, check = self.engine.step(detection.tolist(), t)
+        out = np.array(gated, dtype=np.float64)
+        image = None if frame is None else prepared(frame, self.config.blur_sigma_px)
+        if self.x is None:
+            if np.isfinite(detection).all():
+                self.x = detection[:, 0].copy()
+                self.variance[:] = self.detector_var
+                self.keys = [self.keyed(image, k) for k in range(2)]
+            self.previous_image = image
+            return TrackStep(points=out.astype(np.float32), verdict=check.verdict, fired_rules=check.fired)
+        shifts = [self.shift(image, k) for k in range(2)]
+        registered = all(np.isfinite(shifts))
+        motion = np.array([shifts[0], shifts[1], shifts[1]])
+        lost = ~np.isfinite(motion)
+        self.x = self.x + np.where(lost, 0.0, motion)
+        self.variance += np.where(lost, self.config.lost_sigma_px**2, self.config.shift_sigma_px**2)
+        if not check.rejected:
+            factor = self.config.corrected_noise_factor if check.corrected else 1.0
+            gain = self.variance / (self.variance + self.detector_var * factor)
+            self.x += gain * (detection[:, 0] - self.x)
+            self.variance *= 1.0 - gain
+        self.previous_image = image
+        out[:, 0] = self.x
+        return self.step(out, check, registered)
+
+    def step(self, points: np.ndarray, check: RuleCheck, registered: bool) -> TrackStep:
+        """The TrackStep of a frame: the rule engine's verdict, `corrected` where the images moved rejected points."""
+        if not registered:
+            return TrackStep(points=points.astype(np.float32), verdict=check.verdict, fired_rules=check.fired + (UNREGISTERED,))
+        verdict = "corrected" if check.rejected else check.verdict
+        return TrackStep(points=points.astype(np.float32), verdict=verdict, fired_rules=check.fired)
+
+    def band(self, image: np.ndarray, which: int) -> Band:
+        """The wheel's (0) or the rail head's (1) band about the current estimate."""
+        assert self.x is not None
+        y = self.engine.previous[which][1] if self.engine.previous is not None else 0.0
+        if which == 0:
+            left, right, top, bottom = self.config.wheel_band_px
+            return Band.clipped(self.x[0] + left, self.x[0] + right, y + top, y + bottom, image.shape)
+        margin = self.config.rail_margin_px
+        top, bottom = self.config.rail_rows_px
+        low, high = sorted(self.x[1:])
+        return Band.clipped(low - margin, high + margin, y + top, y + bottom, image.shape)
+
+    def keyed(self, image: np.ndarray | None, which: int) -> KeyedBand | None:
+        """A new key for a band at this frame (None without a frame)."""
+        return None if image is None else KeyedBand(image, self.band(image, which))
+
+    def shift(self, image: np.ndarray | None, which: int) -> float:
+        """The band's x-shift since the previous frame, NaN where it cannot be registered; re-keys a band that lost its key."""
+        key = self.keys[which]
+        if image is None or key is None:
+            self.keys[which] = self.keyed(image, which)
+            return float("nan")
+        search = self.config.search_px
+        found_shift = band_shift(key.image, image, key.band, search)
+        if found_shift.score >= self.config.min_score and abs(found_shift.dx) < search - 0.5:
+            step, key.last_dx = found_shift.dx - key.last_dx, found_shift.dx
+            return step
+        # the key no longer matches: the step from the previous frame, then this frame as the new key
+        assert self.previous_image is not None
+        recent = band_shift(self.previous_image, image, self.band(image, which), search)
+        self.keys[which] = self.keyed(image, which)
+        return recent.dx if recent.score >= self.config.min_score else float("nan")

@@ -1,0 +1,82 @@
+"""Sub-pixel lateral registration of an image band between two frames: how far the wheel's or the rail's outline moved in x.
+
+A band is a few rows of the RoI around a point (the flange outline about P_w, the rail head
+about P_r1 and P_r2). The reference band's inner part is matched by normalised cross-correlation
+along x against the current frame's band, the peak refined by a parabola through its neighbours.
+Only x is searched: the rail head looks the same all along its length (its edges say nothing of
+a shift along them), and the background that runs past moves in y.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Band:
+    """Rows [top, bottom) and columns [left, right) of an image, in pixels."""
+
+    top: int
+    bottom: int
+    left: int
+    right: int
+
+    @classmethod
+    def clipped(cls, left: float, right: float, top: float, bottom: float, shape: tuple[int, ...]) -> "Band":
+        """The band of columns [left, right) and rows [top, bottom), rounded and clipped to an image of `shape`."""
+        height, width = shape[:2]
+        return cls(int(np.clip(round(top), 0, height)), int(np.clip(round(bottom), 0, height)),
+                   int(np.clip(round(left), 0, width)), int(np.clip(round(right), 0, width)))
+
+
+@dataclass(frozen=True)
+class Shift:
+    """The x-shift in px of a band from the reference frame to the current one, and the correlation at it (−1 … 1)."""
+
+    dx: float
+    score: float
+
+
+NO_SHIFT = Shift(dx=float("nan"), score=-1.0)
+
+
+def prepared(image: np.ndarray, blur_sigma: float) -> np.ndarray:
+    """H×W float32 x-gradient of an H×W×3 uint8 RGB image's grey, smoothed first so that the correlation peak is round.
+
+    The x-gradient keeps the outlines that move laterally (the flange's silhouette, the rail head's
+    edges) and drops the sleepers' horizontal bands that run past behind them.
+    """
+    grey = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY).astype(np.float32)
+    if blur_sigma > 0:
+        grey = cv2.GaussianBlur(grey, (0, 0), blur_sigma)
+    return cv2.Sobel(grey, cv2.CV_32F, 1, 0, ksize=3)
+
+
+def subpixel_peak(scores: np.ndarray) -> tuple[float, float]:
+    """(position, value) of the maximum of a (K,) score curve, refined by the parabola through it and its neighbours."""
+    k = int(np.argmax(scores))
+    if 0 < k < len(scores) - 1:
+        left, centre, right = float(scores[k - 1]), float(scores[k]), float(scores[k + 1])
+        curvature = left - 2.0 * centre + right
+        if curvature < 0:
+            offset = 0.5 * (left - right) / curvature
+            return k + offset, centre - 0.25 * (left - right) * offset
+    return float(k), float(scores[k])
+
+
+def band_shift(reference: np.ndarray, current: np.ndarray, band: Band, search: int) -> Shift:
+    """The x-shift of `band` of the prepared `reference` image in the prepared `current` one, searched over ±`search` px.
+
+    NO_SHIFT where the band is too small to match (it left the image) or has no texture.
+    """
+    rows = slice(band.top, band.bottom)
+    template = reference[rows, band.left + search : band.right - search]
+    left, right = band.left, band.right
+    if template.shape[0] < 2 or template.shape[1] < 4 or left < 0 or right > current.shape[1] or float(template.std()) < 1e-3:
+        return NO_SHIFT
+    scores = cv2.matchTemplate(current[rows, left:right], template, cv2.TM_CCOEFF_NORMED)[0]
+    position, score = subpixel_peak(scores)
+    return Shift(dx=position - search, score=score)

@@ -1,0 +1,92 @@
+"""The `frame_flow` tracker on drawn RoIs: the wheel's and the rail's outlines shift by known sub-pixel amounts."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from benchbench.core.config import build_plugin
+from benchbench.core.contracts import Calibration
+from benchbench.core.frames import points_to_columns
+from benchbench.metrics.sequence import sequence_metrics
+from benchbench_plugins.trackers.frame_flow import UNREGISTERED
+from benchbench_plugins.trackers.registration import Band, band_shift, prepared
+from support.drawn_rois import draw_roi
+
+MM = 0.78
+DRAWN_BANDS = {"wheel_band_px": [-42, 22, -80, -12]}
+"""The drawn flange stands over the rail head's edge, so the wheel's band stops above the rail."""
+
+
+def drawn_sequence(n: int, seed: int) -> tuple[list[np.ndarray], np.ndarray]:
+    """n drawn RoIs (a new background each frame, as it runs past) and their (n, 3, 2) true points.
+
+    The rail sways by ±1.5 px and the flange swings on it by ±2 px (±1.6 mm of D), in steps of a
+    fraction of a pixel.
+    """
+    rng = np.random.default_rng(seed)
+    images, points = [], []
+    for i in range(n):
+        image, truth = draw_roi(80 + 1.5 * np.sin(i / 15), 8 + 2.0 * np.sin(i / 10), 0.0, rng)
+        images.append(image)
+        points.append(truth)
+    return images, np.stack(points).astype(np.float64)
+
+
+def frames_table(images: list[np.ndarray], truth: np.ndarray, detection: np.ndarray, tracker) -> pd.DataFrame:
+    """The runner-shaped table of a tracker run over drawn frames, the frames passed where it wants them."""
+    tracker.reset(Calibration(mm_per_px=MM, fps=30.0))
+    rows = []
+    for k, (image, points) in enumerate(zip(images, detection)):
+        frame = {"frame": image} if tracker.wants_frames else {}
+        step = tracker.update(points.astype(np.float32), k / 30.0, **frame)
+        row = {"sequence": "drawn", "frame": k, "time_s": k / 30.0, "fps": 30.0, "mm_per_px": MM, "corner_case": "",
+               "verdict": step.verdict, "fired_rules": ";".join(step.fired_rules)}
+        row.update(points_to_columns("gt", truth[k]))
+        row.update(points_to_columns("raw", points))
+        row.update(points_to_columns("pred", step.points))
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def test_band_shift_recovers_sub_pixel_shifts_of_drawn_outlines():
+    rng = np.random.default_rng(0)
+    reference, points = draw_roi(80.0, 8.0, 0.0, rng)
+    rail = Band.clipped(points[1, 0] - 12, points[2, 0] + 12, points[1, 1] - 4, points[1, 1] + 10, reference.shape)
+    before = prepared(reference, 1.0)
+    for shift in (0.25, 0.5, 1.25, -0.75):
+        moved, _ = draw_roi(80.0 + shift, 8.0, 0.0, rng)
+        found = band_shift(before, prepared(moved, 1.0), rail, 4)
+        assert found.dx == pytest.approx(shift, abs=0.1)
+        assert found.score > 0.9
+
+
+def test_frames_are_passed_only_to_trackers_that_want_them():
+    assert build_plugin("tracker", {"name": "frame_flow"}).wants_frames
+    assert not any(build_plugin("tracker", {"name": name}).wants_frames for name in ("none", "rule_engine", "kalman"))
+
+
+def test_frame_flow_follows_the_outlines_far_better_than_noisy_points():
+    images, truth = drawn_sequence(90, seed=1)
+    detection = truth + np.random.default_rng(2).normal(0.0, 1.5, truth.shape)
+    trackers = {"none": {}, "kalman": {}, "frame_flow": DRAWN_BANDS}
+    runs = {name: sequence_metrics(frames_table(images, truth, detection, build_plugin("tracker", {"name": name, **options})))
+            for name, options in trackers.items()}
+    assert runs["frame_flow"]["disp_drmse_mm"] < 0.35 * runs["none"]["disp_drmse_mm"]
+    assert runs["frame_flow"]["disp_drmse_mm"] < 0.6 * runs["kalman"]["disp_drmse_mm"]
+    assert runs["frame_flow"]["disp_gain"] == pytest.approx(1.0, abs=0.1)
+
+
+def test_a_frame_it_cannot_register_keeps_the_rule_engines_verdict():
+    images, truth = drawn_sequence(30, seed=3)
+    images[20] = np.zeros_like(images[20])  # the camera blinded: nothing to register
+    detection = truth.copy()
+    detection[20, 0, 0] += 20.0  # and the detector's wheel point far off: rule 5 rejects it
+    tracker = build_plugin("tracker", {"name": "frame_flow", **DRAWN_BANDS})
+    table = frames_table(images, truth, detection, tracker)
+    assert table.loc[20, "verdict"] == "inherited"
+    assert UNREGISTERED in table.loc[20, "fired_rules"] and "rule5" in table.loc[20, "fired_rules"]
+    assert abs(table.loc[20, "pred_P_w_x"] - truth[20, 0, 0]) < 1.0  # held, not moved to the outlier
+    assert (table.loc[:19, "verdict"] == "accepted").all()
+    assert UNREGISTERED not in ";".join(table.loc[:19, "fired_rules"])
