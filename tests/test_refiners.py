@@ -12,7 +12,7 @@ import torch
 from benchbench.core.config import build_plugin
 from benchbench.core.contracts import Refiner, Sample, SampleMeta
 from benchbench.core.registry import AXES, find_plugins, get_plugin_class
-from benchbench.nn.checkpoints import read_checkpoint
+from benchbench.nn.checkpoints import CheckpointMeta, read_checkpoint, save_checkpoint
 from benchbench.nn.refiner import PatchRefinerNet
 from benchbench.run.pipeline import Loop
 from benchbench.run.runner import make_predict
@@ -107,3 +107,18 @@ def test_a_refiner_trained_on_drawn_edges_moves_points_towards_them(labelme_root
         before = np.abs(start[..., 0] - truth[..., 0]).mean()
         after = np.abs(refined[..., 0] - truth[..., 0]).mean()
         assert after < 0.6 * before, (offset, after)
+
+
+def test_the_refiner_on_onnx_runtime_gives_the_points_of_pytorch(tmp_path: Path) -> None:
+    torch.manual_seed(1)
+    net = PatchRefinerNet(patch=16, width=8, hidden=16)
+    torch.nn.init.normal_(net.offsets.head[-1].weight, std=5.0)
+    weights = save_checkpoint(tmp_path / "refiner.pt", net, CheckpointMeta(
+        plugin="patch", axis="refiner", network_class="", input_shape=(3, 16, 16),
+        config={"patch": 16, "width": 8, "hidden": 16}))
+    images = np.stack([edge_image(shift) for shift in (-3, 0, 4)])
+    points = np.array([[[x + 1.3, 150.0 + k] for x in EDGE_XS] for k in range(3)], np.float32)
+    on = {runtime: build_plugin("refiner", {"name": "patch", "weights": str(weights), "runtime": runtime}).refine(images, points)
+          for runtime in ("pytorch", "onnxruntime")}
+    assert np.abs(on["pytorch"] - points).max() > 0.1
+    np.testing.assert_allclose(on["onnxruntime"], on["pytorch"], atol=1e-4)

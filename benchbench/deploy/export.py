@@ -12,6 +12,7 @@ import hashlib
 import inspect
 import warnings
 from pathlib import Path
+from typing import Mapping
 
 import torch
 from torch import nn
@@ -76,9 +77,11 @@ def usable_onnx(path: Path, expected_hash: str | None = None) -> bool:
     return expected_hash is None or metadata.get(HASH_KEY) == expected_hash
 
 
-def export_onnx(network: nn.Module, input_size: tuple[int, int] = (256, 256), opset: int = DEFAULT_OPSET) -> Path:
+def export_onnx(network: nn.Module, input_size: tuple[int, int] = (256, 256), opset: int = DEFAULT_OPSET,
+                extra_inputs: Mapping[str, torch.Tensor] | None = None) -> Path:
     """The ONNX file of an eval-mode network taking N×3×H×W, or N×H×W×3 uint8 for an ImageInput (input_size is W, H);
-    exported once per weights hash."""
+    exported once per weights hash. `extra_inputs` names further inputs after it by example tensors, batch first
+    (a refiner's coarse points)."""
     import onnx
 
     digest = network_hash(network)
@@ -88,6 +91,7 @@ def export_onnx(network: nn.Module, input_size: tuple[int, int] = (256, 256), op
         return target
     width, height = input_size
     example = ImageInput.example(input_size) if isinstance(network, ImageInput) else torch.zeros(1, 3, height, width)
+    extras = dict(extra_inputs or {})
     was_training = network.training
     try:
         network.eval()
@@ -96,12 +100,12 @@ def export_onnx(network: nn.Module, input_size: tuple[int, int] = (256, 256), op
             warnings.simplefilter("ignore")
             torch.onnx.export(
                 network,
-                (example,),
+                (example, *extras.values()),
                 str(tmp),
                 dynamo=False,
-                input_names=[INPUT_NAME],
+                input_names=[INPUT_NAME, *extras],
                 output_names=[OUTPUT_NAME],
-                dynamic_axes={INPUT_NAME: {0: "batch"}, OUTPUT_NAME: {0: "batch"}},
+                dynamic_axes={name: {0: "batch"} for name in (INPUT_NAME, *extras, OUTPUT_NAME)},
                 opset_version=opset,
             )
             model = onnx.load(str(tmp))

@@ -4,17 +4,25 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import ClassVar
+from typing import Callable, ClassVar
 
 import numpy as np
 import torch
 
 from benchbench.core.contracts import MissingWeights, PluginConfig, Refiner
+from benchbench.core.keypoints import CROP_SIZE
 from benchbench.core.paths import file_sha256
+from benchbench.core.ranges import ConfigProblem, at_least, found, one_of
+from benchbench.deploy.export import INPUT_NAME, export_onnx
 from benchbench.nn.checkpoints import checkpoint_meta, load_into, read_checkpoint
 from benchbench.nn.complexity import count_complexity
 from benchbench.nn.detector import to_input
 from benchbench.nn.refiner import PatchRefinerNet, trained_refiner_dir
+
+
+RUNTIMES: tuple[str, ...] = ("pytorch", "onnxruntime")
+POINTS_INPUT = "coarse_points"
+"""Name of the exported graph's second input, the detector's points N×3×2."""
 
 
 class PatchRefiner(Refiner):
@@ -26,6 +34,16 @@ class PatchRefiner(Refiner):
         """Checkpoint to load; empty: the shipped weights, else the last `benchbench.train refiner=patch` result in the cache."""
         batch_size: int = 64
         """Crops per forward pass."""
+        runtime: str = "pytorch"
+        """pytorch, or onnxruntime: the network exported to ONNX (fp32, for 256×256 crops) and run by ONNX Runtime."""
+        threads: int = 0
+        """ONNX Runtime intra-op threads (0: one per core)."""
+
+        def check(self) -> list[ConfigProblem]:
+            """A known runtime, at least one crop per pass."""
+            return [*super().check(), *found(one_of("runtime", self.runtime, RUNTIMES),
+                                             at_least("batch_size", self.batch_size, 1, integer=True),
+                                             at_least("threads", self.threads, 0, integer=True))]
 
     shipped_weights: ClassVar[Path] = Path(__file__).resolve().parent / "weights" / "patch.pt"
 
@@ -36,6 +54,7 @@ class PatchRefiner(Refiner):
         self.net = PatchRefinerNet(**meta.config)
         load_into(self.net, self.weights_path, (3, self.net.patch, self.net.patch))
         self.net.eval()
+        self.forward = self.onnx_forward() if config.runtime == "onnxruntime" else self.torch_forward
 
     def resolve_weights(self) -> Path:
         """The checkpoint to load: config.weights, shipped, or last trained."""
@@ -56,14 +75,26 @@ class PatchRefiner(Refiner):
         points = np.asarray(points, dtype=np.float32)
         missing = np.isnan(points).any(axis=-1, keepdims=True)
         centres = np.where(missing, 0.0, points).astype(np.float32)
-        out = []
-        with torch.inference_mode():
-            for start in range(0, len(points), self.config.batch_size):
-                end = start + self.config.batch_size
-                x = torch.from_numpy(to_input(images[start:end]))
-                out.append(self.net(x, torch.from_numpy(centres[start:end])).numpy())
+        size = self.config.batch_size
+        out = [self.forward(to_input(images[start : start + size]), centres[start : start + size])
+               for start in range(0, len(points), size)]
         refined = np.concatenate(out) if out else np.zeros((0, 3, 2), np.float32)
         return np.where(missing, np.nan, refined).astype(np.float32)
+
+    def torch_forward(self, x: np.ndarray, centres: np.ndarray) -> np.ndarray:
+        """Refined points of normalised crops N×3×H×W and centres N×3×2 on PyTorch."""
+        with torch.inference_mode():
+            return self.net(torch.from_numpy(x), torch.from_numpy(centres)).numpy()
+
+    def onnx_forward(self) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+        """torch_forward's counterpart on ONNX Runtime fp32, the graph exported once per weights."""
+        import onnxruntime as ort
+
+        model = export_onnx(self.net, (CROP_SIZE, CROP_SIZE), extra_inputs={POINTS_INPUT: torch.zeros(1, 3, 2)})
+        options = ort.SessionOptions()
+        options.intra_op_num_threads = self.config.threads
+        session = ort.InferenceSession(str(model), options, providers=["CPUExecutionProvider"])
+        return lambda x, centres: session.run(None, {INPUT_NAME: x, POINTS_INPUT: centres})[0]
 
     def complexity(self) -> dict[str, float]:
         """params, and macs / flops for the three patches of one crop (the bilinear patch sampling not counted)."""
