@@ -75,7 +75,7 @@ def assert_refused(record: dict, out: Path, message: str) -> None:
     (["corruption=fog", "corruption.severity=7"], "corruption.severity=7: expected an integer in 1..5"),
     (["corruption=gaussian_noise", "corruption.severity=0"], "corruption.severity=0: expected an integer in 1..5"),
     (["limit=-1"], "limit=-1: expected an integer >= 1"),
-    (["batch_size=0"], "batch_size=0: expected an integer >= 1"),
+    (["batch_size=0"], "batch_size=0: expected an integer in 1..4096"),
     (["seed=-3"], "seed=-3: expected an integer >= 0"),
     (["speed.repeats=0"], "speed.repeats=0: expected an integer >= 1"),
     (["dataset.mm_per_px=0"], "dataset.mm_per_px=0.0: expected a finite number > 0"),
@@ -93,7 +93,7 @@ def test_a_value_out_of_range_fails_the_run_in_one_line(overrides: list[str], me
 def test_every_problem_is_named_in_the_one_line(labelme_root: Path, tmp_path: Path) -> None:
     out = tmp_path / "results"
     record = labelme_run(out, labelme_root, "batch_size=0", "corruption=fog", "corruption.severity=9")
-    assert_refused(record, out, "batch_size=0: expected an integer >= 1; corruption.severity=9: expected an integer in 1..5")
+    assert_refused(record, out, "batch_size=0: expected an integer in 1..4096; corruption.severity=9: expected an integer in 1..5")
 
 
 def test_an_unknown_split_of_the_synthetic_stills_is_refused_before_generating(tmp_path: Path) -> None:

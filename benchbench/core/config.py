@@ -11,8 +11,13 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
 
 from benchbench.core.contracts import Plugin
-from benchbench.core.ranges import ConfigProblem, at_least, found, raise_if_any
+from benchbench.core.ranges import ConfigProblem, at_least, between, found, raise_if_any
 from benchbench.core.registry import AXES, LoadedPlugin, PluginError, load_plugins
+
+
+MAX_BATCH = 4096
+"""The most images of one detector call (batch_size, speed.batch): far beyond a CPU's or GPU's useful batch, so
+that a value that would need terabytes fails before the run, not at its end."""
 
 
 @dataclass
@@ -40,7 +45,7 @@ class SpeedConfig:
     def check(self) -> list[ConfigProblem]:
         """Counts the measurement can work with."""
         return found(at_least("warmup", self.warmup, 0, integer=True), at_least("repeats", self.repeats, 1, integer=True),
-                     at_least("batch", self.batch, 1, integer=True))
+                     between("batch", self.batch, 1, MAX_BATCH, integer=True))
 
 
 @dataclass
@@ -101,7 +106,7 @@ def run_option_problems(cfg: DictConfig) -> list[ConfigProblem]:
     assert isinstance(speed, SpeedConfig)
     return found(
         at_least("seed", cfg.seed, 0, integer=True),
-        at_least("batch_size", cfg.batch_size, 1, integer=True),
+        between("batch_size", cfg.batch_size, 1, MAX_BATCH, integer=True),
         None if cfg.limit is None else at_least("limit", cfg.limit, 1, integer=True),
     ) + [p.under("speed") for p in speed.check()]
 
@@ -110,8 +115,18 @@ def check_run_config(cfg: DictConfig, axes: Iterable[str]) -> None:
     """Raise one ConfigError naming every value of a run's config out of its range, before anything is built."""
     problems = run_option_problems(cfg)
     for axis in axes:
+        problems.extend(unknown_options(axis, cfg[axis]))
         problems.extend(config_problems(axis, typed_config(axis, cfg[axis])))
     raise_if_any(problems)
+
+
+def unknown_options(axis: str, node: DictConfig) -> list[ConfigProblem]:
+    """Options a run gives its plugin that the plugin's Config has not (`+detector.wieghts=...`, else ignored)."""
+    from benchbench.core.registry import get_plugin_class
+
+    options = [option.name for option in dataclasses.fields(get_plugin_class(axis, node.name).Config)]
+    return [ConfigProblem(f"{axis}.{key}", node.get(key), f"an option of {axis} {node.name!r}: {', '.join(options)}")
+            for key in node if key not in options]
 
 
 def config_problems(axis: str, config: Any) -> list[ConfigProblem]:

@@ -6,6 +6,7 @@ training objective; everything else is here.
 
 from __future__ import annotations
 
+import re
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, ClassVar
@@ -17,7 +18,9 @@ from torch import nn
 
 from benchbench.core.paths import file_sha256
 from benchbench.nn.checkpoints import load_into
+from benchbench.core.config import MAX_BATCH
 from benchbench.core.contracts import LearnedDetector, MissingWeights, PluginConfig
+from benchbench.core.ranges import ConfigProblem, between, found
 from benchbench.core.paths import cache_dir
 
 MEAN = np.array([0.485, 0.456, 0.406], dtype=np.float32)
@@ -36,6 +39,10 @@ def to_input(images: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(scaled.transpose(0, 3, 1, 2))
 
 
+DEVICE = re.compile(r"cpu|mps|(cuda|xpu)(:\d+)?")
+"""The torch devices a detector can run on."""
+
+
 @dataclass
 class LearnedDetectorConfig(PluginConfig):
     """Options shared by every CNN detector."""
@@ -49,6 +56,12 @@ class LearnedDetectorConfig(PluginConfig):
     """NHWC memory layout (faster convolutions on CPU)."""
     batch_size: int = 16
     """Images per forward pass in predict()."""
+
+    def check(self) -> list[ConfigProblem]:
+        """A batch of 1..MAX_BATCH images, a device torch can name."""
+        device = None if isinstance(self.device, str) and DEVICE.fullmatch(self.device) else ConfigProblem(
+            "device", self.device, "cpu, cuda, cuda:N, mps or xpu[:N]")
+        return [*super().check(), *found(between("batch_size", self.batch_size, 1, MAX_BATCH, integer=True), device)]
 
 
 class TorchPointDetector(LearnedDetector):

@@ -88,6 +88,9 @@ def check_overrides(overrides: list[str], loaded: list[LoadedPlugin]) -> str | N
         value = override.value()
         if isinstance(value, Glob):  # glob(...) picks among the axis's own names, so only broken ones can fail
             chosen = value.filter(sorted(plugins))
+            if not chosen:  # Hydra would sweep over nothing and exit 0
+                return (f"{override.input_line or axis}: the glob matches no {axis}; "
+                        f"available: {', '.join(sorted(plugins)) or '(none installed)'}")
         else:
             chosen = list(override.sweep_iterator()) if override.is_sweep_override() else [value]
         for name in map(str, chosen):

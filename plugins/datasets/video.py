@@ -10,6 +10,7 @@ from typing import Iterator
 
 from benchbench.core.contracts import Dataset, PluginConfig, Sample, SampleMeta
 from benchbench.core.problems import BadInputError, Problem, raise_if_any
+from benchbench.core.ranges import ConfigProblem, at_least, found
 from benchbench.data.values import box_problem, name_problem, positive_problem
 from benchbench.data.video import VideoError, VideoInfo, iter_video, probe_video
 
@@ -31,6 +32,11 @@ class VideoFile(Dataset):
         sequence: str = ""
         """Name of the sequence; empty: the file's stem."""
         frames_limit: int = 0
+        """Read at most this many frames (0: all)."""
+
+        def check(self) -> list[ConfigProblem]:
+            """0 or more frames."""
+            return [*super().check(), *found(at_least("frames_limit", self.frames_limit, 0, integer=True))]
 
     def __init__(self, config: "VideoFile.Config") -> None:
         super().__init__(config)

@@ -33,6 +33,7 @@ import numpy as np
 
 from benchbench.core.contracts import Detector, PluginConfig, Sample
 from benchbench.core.keypoints import CROP_SIZE
+from benchbench.core.ranges import ConfigProblem, at_least, between, found, positive_range
 from benchbench_plugins.roi.boxes import centred_box, frame_wh, keypoint_centre
 
 
@@ -173,6 +174,24 @@ class TemplateLineDetector(Detector):
         """Sequences: a labelled first frame stands for the manual selection of [32]."""
         fit_max_samples: int = 400
         """At most this many training samples are used for the template and the bias."""
+
+        def check(self) -> list[ConfigProblem]:
+            """Sizes and counts of at least 1 (an odd blur), shares and angles within their meaning."""
+            # below 1 is the count check's problem
+            odd = None if self.blur_ksize < 1 or self.blur_ksize % 2 == 1 else ConfigProblem(
+                "blur_ksize", self.blur_ksize, "an odd integer (1: no blur)")
+            counts = ("template_size", "blur_ksize", "hough_threshold", "edge_window_px", "fit_max_samples")
+            distances = ("hough_min_length", "hough_max_gap", "calib_edge_px", "refit_px", "track_wheel_px",
+                         "track_wheel_dy_px", "track_edge_px", "max_drift_px")
+            problems = found(*(at_least(key, getattr(self, key), 1, integer=True) for key in counts),
+                             *(at_least(key, getattr(self, key), 0) for key in distances),
+                             between("template_above", self.template_above, 0, 1),
+                             between("stretch_percentile", self.stretch_percentile, 0, 49.9),
+                             between("edge_angle_tol_deg", self.edge_angle_tol_deg, 0, 90),
+                             at_least("edge_window_scale", self.edge_window_scale, 1),
+                             between("min_match_score", self.min_match_score, -1, 1))
+            problems += positive_range("canny_low", self.canny_low, "canny_high", self.canny_high)
+            return [*super().check(), *problems, *found(odd)]
 
     def __init__(self, config: "TemplateLineDetector.Config") -> None:
         super().__init__(config)

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from typing import Sequence
 
 from benchbench.core.contracts import Box, RoiConfig, RoiLocator, Sample
+from benchbench.core.ranges import ConfigProblem, is_number
 
 
 class FixedRoI(RoiLocator):
@@ -17,6 +18,13 @@ class FixedRoI(RoiLocator):
         """(x, y, w, h) in full-frame pixels; the default is the bottom centre quarter of a 1920×1080 frame."""
         use_meta: bool = True
         """Take the box from the first calibration frame's meta.roi_box when it has one."""
+
+        def check(self) -> list[ConfigProblem]:
+            """A box [x, y, w, h] of integers, x and y at least 0, w and h at least 1."""
+            box = list(self.box)
+            ok = (len(box) == 4 and all(is_number(v) and v == int(v) for v in box) and min(box[:2]) >= 0
+                  and min(box[2:]) >= 1)
+            return [*super().check(), *([] if ok else [ConfigProblem("box", box, "[x, y, w, h], integers, x, y >= 0, w, h >= 1")])]
 
     def __init__(self, config: "FixedRoI.Config") -> None:
         super().__init__(config)

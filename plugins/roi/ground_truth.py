@@ -9,6 +9,7 @@ import numpy as np
 
 from benchbench.core.contracts import Box, RoiConfig, RoiLocator, Sample
 from benchbench.core.keypoints import CROP_SIZE
+from benchbench.core.ranges import ConfigProblem, at_least, found
 from benchbench_plugins.roi.boxes import centred_box, frame_wh, keypoint_centre
 
 
@@ -24,6 +25,10 @@ class GroundTruthRoI(RoiLocator):
     @dataclass
     class Config(RoiConfig):
         crop_size: int = CROP_SIZE
+
+        def check(self) -> list[ConfigProblem]:
+            """A crop of at least one pixel."""
+            return [*super().check(), *found(at_least("crop_size", self.crop_size, 1, integer=True))]
 
     def __init__(self, config: "GroundTruthRoI.Config") -> None:
         super().__init__(config)

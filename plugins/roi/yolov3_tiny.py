@@ -12,6 +12,7 @@ import torch
 from benchbench.core.contracts import Box, RoiConfig, RoiLocator, Sample
 from benchbench.core.keypoints import CROP_SIZE
 from benchbench.core.paths import file_sha256
+from benchbench.core.ranges import ConfigProblem, at_least, between, found
 from benchbench.nn.checkpoints import load_into
 from benchbench.nn.yolov3_tiny import INPUT_SIZE, YoloV3Tiny, decode, nms, resize_frame
 from benchbench_plugins.roi.boxes import centred_box, frame_wh
@@ -40,6 +41,12 @@ class YoloV3TinyRoI(RoiLocator):
         """How many first frames of a sequence calibrate() sees (the runner reads this)."""
         threads: int = 0
         """torch threads (0: torch's default)."""
+
+        def check(self) -> list[ConfigProblem]:
+            """Score and overlap thresholds in 0..1, a crop of at least one pixel, 0 or more threads."""
+            return [*super().check(), *found(
+                between("score_threshold", self.score_threshold, 0, 1), between("nms_iou", self.nms_iou, 0, 1),
+                at_least("crop_size", self.crop_size, 1, integer=True), at_least("threads", self.threads, 0, integer=True))]
 
     def __init__(self, config: "YoloV3TinyRoI.Config") -> None:
         super().__init__(config)
