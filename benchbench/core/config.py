@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import sys
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Iterable
 
 from hydra.core.config_store import ConfigStore
@@ -175,3 +176,44 @@ def build_plugin(axis: str, cfg: DictConfig | dict[str, Any]) -> Plugin:
     raise_if_any(config_problems(axis, config))
     return get_plugin_class(axis, config.name)(config)
 
+
+
+def unknown_option_message(axis: str, names: Iterable[str], option: str) -> str | None:
+    """One line for an AXIS.OPTION=VALUE whose option the Config of a chosen plugin lacks, naming its fields.
+
+    Hydra would advise appending it (+AXIS.OPTION=VALUE), which a typed Config refuses; None where every
+    chosen plugin has the option (or none loads here: that is reported elsewhere).
+    """
+    from benchbench.core.registry import get_plugin_class
+
+    for name in names:
+        try:
+            config = get_plugin_class(axis, name).Config
+        except PluginError:
+            continue
+        fields = [f.name for f in dataclasses.fields(config)]
+        if option not in fields:
+            return f"{axis} {name!r} has no option {option!r}; its options: {', '.join(fields)}"
+    return None
+
+
+def default_choices(conf_dir: Path, experiment: str | None = None) -> dict[str, list[str]]:
+    """The plugins each axis runs where the command line names none: the experiment preset's (its overrides
+    and its sweep), else those of config.yaml's defaults list."""
+    choices: dict[str, list[str]] = {}
+    files = [conf_dir / "config.yaml"]
+    if experiment and (conf_dir / "experiment" / f"{experiment}.yaml").is_file():
+        files.append(conf_dir / "experiment" / f"{experiment}.yaml")
+    for path in files:
+        node = OmegaConf.load(path)
+        for entry in node.get("defaults", []):
+            if isinstance(entry, DictConfig):
+                for key, value in entry.items():
+                    axis = str(key).removeprefix("override ").removeprefix("/")
+                    if axis in AXES and value is not None:
+                        choices[axis] = [str(value)]
+        sweep = OmegaConf.select(node, "hydra.sweeper.params", default=None) or {}
+        for axis, values in sweep.items():
+            if axis in AXES:
+                choices[str(axis)] = [v.strip() for v in str(values).split(",")]
+    return choices

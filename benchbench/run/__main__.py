@@ -71,7 +71,7 @@ def presets() -> str:
 
 
 def check_overrides(overrides: list[str], loaded: list[LoadedPlugin]) -> str | None:
-    """One line naming an unknown or broken plugin chosen on the command line, else None."""
+    """One line naming an unknown or broken plugin chosen on the command line, or an option its Config lacks."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.core.override_parser.types import Glob
     from hydra.errors import HydraException
@@ -80,6 +80,7 @@ def check_overrides(overrides: list[str], loaded: list[LoadedPlugin]) -> str | N
         parsed = OverridesParser.create().parse_overrides([o for o in overrides if not o.startswith("-")])
     except HydraException:
         return None  # Hydra reports its own syntax errors
+    explicit: dict[str, list[str]] = {}
     for override in parsed:
         axis = override.key_or_group
         if axis not in AXES or override.is_delete() or override.package:
@@ -98,6 +99,23 @@ def check_overrides(overrides: list[str], loaded: list[LoadedPlugin]) -> str | N
                 return unknown_name_message(axis, name, sorted(plugins))
             if plugins[name].cls is None:
                 return f"{plugins[name].ref.describe()} failed to load: {plugins[name].error}"
+        explicit[axis] = list(map(str, chosen))
+    return misspelt_option(parsed, explicit)
+
+
+def misspelt_option(parsed: list[Any], explicit: dict[str, list[str]]) -> str | None:
+    """One line naming the options of a chosen plugin that an AXIS.OPTION=VALUE override misspells, else None."""
+    from benchbench.core.config import default_choices, unknown_option_message
+
+    experiment = next((o.value() for o in parsed if o.key_or_group == "experiment"), None)
+    choices = {**default_choices(CONF_DIR, experiment if isinstance(experiment, str) else None), **explicit}
+    for override in parsed:
+        axis, _, option = override.key_or_group.partition(".")
+        # +AXIS.OPTION asks for a new key: the run's own check names the Config's options for it
+        if axis in choices and option and not (override.is_add() or override.is_force_add() or override.is_delete()):
+            problem = unknown_option_message(axis, choices[axis], option.split(".")[0])
+            if problem:
+                return problem
     return None
 
 
