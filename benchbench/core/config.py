@@ -177,7 +177,6 @@ def build_plugin(axis: str, cfg: DictConfig | dict[str, Any]) -> Plugin:
     return get_plugin_class(axis, config.name)(config)
 
 
-
 def unknown_option_message(axis: str, names: Iterable[str], option: str) -> str | None:
     """One line for an AXIS.OPTION=VALUE whose option the Config of a chosen plugin lacks, naming its fields.
 
