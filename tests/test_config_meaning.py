@@ -23,6 +23,8 @@ from support.inprocess import run_once
     (["roi=yolov3_tiny", "roi.nms_iou=2"], "roi.nms_iou=2.0: expected a number in 0..1"),
     (["roi=fixed", "roi.box=[0,0,0,256]"], "roi.box=[0, 0, 0, 256]: expected [x, y, w, h], integers, x, y >= 0, w, h >= 1"),
     (["roi=ground_truth", "roi.crop_size=0"], "roi.crop_size=0: expected an integer >= 1"),
+    (["backend=onnxruntime", "backend.precision=fp16"], "backend.precision='fp16': expected one of 'fp32', 'int8'"),
+    (["backend=onnxruntime", "backend.graph_optimization=max"], "backend.graph_optimization='max': expected one of"),
     (["dataset=video", "dataset.path=x.mp4", "dataset.frames_limit=-1"], "dataset.frames_limit=-1: expected an integer >= 0"),
 ])
 def test_a_value_outside_its_meaning_fails_the_run_naming_it(tmp_path: Path, overrides: list[str], said: str) -> None:

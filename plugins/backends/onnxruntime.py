@@ -18,7 +18,7 @@ import torch
 from torch import nn
 
 from benchbench.core.config import build_plugin
-from benchbench.core.ranges import ConfigProblem, at_least, found
+from benchbench.core.ranges import ConfigProblem, at_least, between, found, one_of
 from benchbench.core.contracts import (Backend, BackendUnavailable, Dataset, ImagePredictor, LearnedDetector, PluginConfig,
                                        Predictor)
 from benchbench.deploy.deconv import rewrite_transposed_convs
@@ -169,9 +169,13 @@ class OnnxRuntimeBackend(Backend):
         int8: Int8Config = field(default_factory=Int8Config)
 
         def check(self) -> list[ConfigProblem]:
-            """Threads of 0 (one per core) or more, at least one instance."""
+            """Threads of 0 (one per core) or more, at least one instance, a known precision, mode and level."""
             return [*super().check(), *found(at_least("threads", self.threads, 0, integer=True),
-                                             at_least("instances", self.instances, 1, integer=True))]
+                                             at_least("instances", self.instances, 1, integer=True),
+                                             one_of("precision", self.precision, PRECISIONS),
+                                             one_of("execution_mode", self.execution_mode, EXECUTION_MODES),
+                                             one_of("graph_optimization", self.graph_optimization, OPTIMISATION_LEVELS),
+                                             between("opset", self.opset, 7, 21, integer=True))]
 
     def prepare(self, detector: LearnedDetector) -> Predictor:
         """An ONNX Runtime CPU session of the detector's exported (and for int8, quantised) network."""
@@ -198,8 +202,6 @@ class OnnxRuntimeBackend(Backend):
                 preprocess: Callable[[np.ndarray], np.ndarray]) -> OrtPredictor:
         """A session of `network` exported, and for int8 quantised on calibration crops through `preprocess`."""
         config = self.config
-        if config.precision not in PRECISIONS:
-            raise ValueError(f"onnxruntime precision {config.precision!r} is not one of {', '.join(PRECISIONS)}")
         model = export_onnx(network, tuple(detector.input_size), config.opset)
         if config.precision == "int8":
             model = int8_model(detector, model, config.int8, activation="uint8", symmetric=False, preprocess=preprocess)
