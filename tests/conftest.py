@@ -1,4 +1,5 @@
-"""Fixtures shared by the tests: a hand-built LabelMe folder and a venv with the example plugin."""
+"""Fixtures shared by the tests: a hand-built LabelMe folder and a venv with the example plugin; the speed
+benchmarks kept out of the default suite."""
 
 from __future__ import annotations
 
@@ -8,6 +9,17 @@ import pytest
 
 from support.images import write_labelme_folder
 from support.venvs import EXAMPLE_PLUGIN, make_venv
+
+BENCHMARKS = Path(__file__).parent / "benchmarks"
+
+
+def pytest_ignore_collect(collection_path: Path, config: pytest.Config) -> bool | None:
+    """tests/benchmarks is collected only where the command line names it (or a file in it): the speed
+    measurements take minutes and assert ratios, not behaviour, so `python -m pytest` leaves them out."""
+    if collection_path != BENCHMARKS:
+        return None
+    named = [Path(arg.split("::")[0]).resolve() for arg in config.args]
+    return not any(path == BENCHMARKS or BENCHMARKS in path.parents for path in named)
 
 
 @pytest.fixture(scope="session")

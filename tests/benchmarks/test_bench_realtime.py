@@ -31,7 +31,7 @@ from benchbench.core.contracts import ImagePredictor, LearnedDetector, Sample, S
 from benchbench.data.camera import I420Frame
 from benchbench.run.pipeline import Loop
 
-from support.image_predictors import image_predictors
+from support.image_predictors import Prepared, image_predictors
 from support.tiny_detectors import lightpointnet_detector, sketches  # noqa: E402
 
 CAMERA_FPS = 30.0
@@ -71,8 +71,9 @@ def detector(tmp_path_factory: pytest.TempPathFactory):
 
 
 @pytest.fixture(scope="module")
-def predictors(detector, labelme_root: Path) -> dict[str, ImagePredictor]:
-    """Every backend variant's image path prepared once (int8 calibrated on the LabelMe training images)."""
+def predictors(detector, labelme_root: Path) -> Prepared:
+    """Every backend variant's image path this CPU runs, prepared once (int8 calibrated on the LabelMe training
+    images); the best backend is picked among them."""
     return image_predictors(detector, BACKENDS, labelme_root)
 
 
@@ -114,7 +115,7 @@ def fastest_run(runs: list[dict[str, float]]) -> dict[str, float]:
 
 @pytest.mark.parametrize("label", list(BACKENDS))
 def test_lightpointnet_latency_batch1(benchmark, label: str, detector, predictors) -> None:
-    predict = predictors[label]
+    predict = predictors.get_or_skip(label)
     crops = sketches(1, seed=3)
     benchmark.pedantic(predict, args=(crops,), rounds=40, iterations=1, warmup_rounds=5)
     if benchmark.stats is None:

@@ -16,9 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from benchbench.core.contracts import ImagePredictor
 
-from support.image_predictors import image_predictors
+from support.image_predictors import Prepared, image_predictors
 from support.tiny_detectors import lightpointnet_detector, sketches
 
 BATCH = 16
@@ -35,7 +34,7 @@ RATES: dict[str, float] = {}
 
 
 @pytest.fixture(scope="module")
-def predictors(tmp_path_factory: pytest.TempPathFactory, labelme_root: Path) -> dict[str, ImagePredictor]:
+def predictors(tmp_path_factory: pytest.TempPathFactory, labelme_root: Path) -> Prepared:
     """LightPointNet (random weights: speed does not depend on them) on every variant, int8 calibrated on LabelMe crops."""
     folder = tmp_path_factory.mktemp("throughput")
     mp = pytest.MonkeyPatch()
@@ -46,7 +45,7 @@ def predictors(tmp_path_factory: pytest.TempPathFactory, labelme_root: Path) -> 
 
 @pytest.mark.parametrize("label", list(VARIANTS))
 def test_lightpointnet_throughput_batch16(benchmark, label: str, predictors) -> None:
-    predict = predictors[label]
+    predict = predictors.get_or_skip(label)
     crops = np.concatenate([sketches(4, seed=s) for s in range(BATCH // 4)])
     points = benchmark.pedantic(predict, args=(crops,), rounds=12, iterations=1, warmup_rounds=2)
     assert points.shape == (BATCH, 3, 2) and np.isfinite(points).all()
