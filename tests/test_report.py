@@ -149,3 +149,11 @@ def test_tab4_rows_per_sequence_detector_and_tracker(tmp_path):
 def test_tab4_without_sequences_is_a_clear_error(results, capsys):
     assert main([str(results), "--table", "tab4"]) == 2
     assert "no ok records of sequences" in capsys.readouterr().err
+
+
+def test_the_html_page_shows_its_progress_and_a_plain_table_does_not(results, capsys):
+    assert main([str(results), "--html", "--out", str(results / "page")]) == 0
+    progress = capsys.readouterr().err
+    assert "reading records" in progress and "drawing figures" in progress
+    assert main([str(results), "--out", str(results / "plain")]) == 0
+    assert "reading records" not in capsys.readouterr().err

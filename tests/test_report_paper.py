@@ -8,8 +8,10 @@ from benchbench.report.tables import main
 RESULTS = Path(__file__).resolve().parents[1] / "results"
 
 
-def test_paper_writes_every_table_and_sets_paper_values_beside_measured_ones(tmp_path):
+def test_paper_writes_every_table_and_sets_paper_values_beside_measured_ones(tmp_path, capsys):
     assert main([str(RESULTS), "--paper", "--out", str(tmp_path)]) == 0
+    progress = capsys.readouterr().err  # nothing long is silent: bars for the records and the tables
+    assert "reading records" in progress and "writing tables" in progress and "5/5" in progress
     summary = (tmp_path / "paper.md").read_text()
     for title in ("## Fig. 9", "## Fig. 13", "## Tab. 4", "## Tab. 5", "## Precision"):
         assert title in summary

@@ -8,10 +8,12 @@ Nothing is run; a table without records is named in paper.md instead.
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 from typing import Any, Callable
 
 import pandas as pd
+from tqdm import tqdm
 
 from benchbench.metrics.bins import BIN_NAMES
 from benchbench.report.blocks import is_data_key
@@ -244,17 +246,26 @@ def _precision(summary: Summary, frame: pd.DataFrame, out: Path) -> None:
                     f"{len(table)} rows; the paper publishes no accuracy per precision: paper value –.")
 
 
-def write_paper(roots: list[Path], out: Path, figures: bool = True) -> Path:
-    """Every table and figure of the paper from the records under `roots` into `out`; returns paper.md's path."""
+def write_paper(roots: list[Path], out: Path, figures: bool = True, progress: bool = False) -> Path:
+    """Every table and figure of the paper from the records under `roots` into `out`; returns paper.md's path.
+
+    With `progress`, bars on stderr count the records read and the tables written.
+    """
     folders = records_folders(roots)
-    frame = load_records(folders) if folders else pd.DataFrame()
+    frame = load_records(folders, progress) if folders else pd.DataFrame()
     out.mkdir(parents=True, exist_ok=True)
     summary = Summary(folders)
-    _bins(summary, frame, "Fig. 9", "none", out, figures)
-    _bins(summary, frame, "Fig. 13", "mixed", out, figures)
-    _tab4(summary, frame, out)
-    _tab5(summary, frame, out)
-    _precision(summary, frame, out)
+    steps: list[tuple[str, Callable[[], None]]] = [
+        ("Fig. 9", lambda: _bins(summary, frame, "Fig. 9", "none", out, figures)),
+        ("Fig. 13", lambda: _bins(summary, frame, "Fig. 13", "mixed", out, figures)),
+        ("Tab. 4", lambda: _tab4(summary, frame, out)),
+        ("Tab. 5", lambda: _tab5(summary, frame, out)),
+        ("precision", lambda: _precision(summary, frame, out)),
+    ]
+    with tqdm(steps, desc="writing tables", unit="table", disable=not progress, file=sys.stderr) as bar:
+        for name, step in bar:
+            bar.set_postfix_str(name)
+            step()
     path = out / "paper.md"
     path.write_text(summary.text())
     return path

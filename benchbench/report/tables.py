@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any, Iterable
 
 import pandas as pd
+from tqdm import tqdm
 
 from benchbench.metrics.bins import BIN_NAMES
 from benchbench.metrics.sequence import implausibility_table
@@ -46,11 +47,14 @@ def record_row(record: dict[str, Any]) -> dict[str, Any]:
     return row
 
 
-def load_records(paths: Iterable[str | Path]) -> pd.DataFrame:
-    """Every record under the given files or folders as one DataFrame, one row per record, its file under RECORD."""
+def load_records(paths: Iterable[str | Path], progress: bool = False) -> pd.DataFrame:
+    """Every record under the given files or folders as one DataFrame, one row per record, its file under RECORD.
+
+    With `progress`, a bar on stderr counts the files read.
+    """
     files = iter_record_files(paths)
     rows, bad = [], []
-    for path in files:
+    for path in tqdm(files, desc="reading records", unit="record", disable=not progress, file=sys.stderr):
         try:
             rows.append({**record_row(read_record(path)), RECORD: str(path)})
         except ValueError as exc:
@@ -235,7 +239,7 @@ def main(argv: list[str] | None = None) -> int:
 
         try:
             summary = write_paper([Path(p) for p in args.paths], args.out or Path(args.paths[0]) / "paper",
-                                  figures=not args.no_figures)
+                                  figures=not args.no_figures, progress=True)
         except FileNotFoundError as exc:
             print(f"benchbench.report: {exc}", file=sys.stderr)
             return 2
@@ -243,7 +247,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"wrote {summary.parent}")
         return 0
     try:
-        frame = load_records(args.paths)
+        frame = load_records(args.paths, progress=args.html)
         if args.table == "metrics" and not args.no_reference:
             frame = with_reference_rows(frame, load_records([reference_dir()]))
         by = _split(args.by) if args.by else None
@@ -266,7 +270,8 @@ def main(argv: list[str] | None = None) -> int:
     stem = "table" if args.table == "metrics" else args.table
     written = write_tables(table, out, stem, best_within)
     if not args.no_figures and args.table == "metrics":
-        for point in ("mean3", "P_w", "P_r1"):
+        for point in tqdm(("mean3", "P_w", "P_r1"), desc="drawing figures", unit="figure", disable=not args.html,
+                          file=sys.stderr):
             written.extend(bins_figure(frame, by, point, out / f"bins_{point}"))
     if args.html:
         from benchbench.report.html import write_page
