@@ -15,7 +15,7 @@ from typing import Any
 import cv2
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import event
 from hypothesis import strategies as st
 
 from benchbench.core.config import build_plugin
@@ -23,11 +23,11 @@ from benchbench.core.keypoints import POINT_NAMES
 from benchbench.core.problems import BadInputError
 from benchbench.data.labelme import scan_split, split_dirs
 from benchbench.data.sequence_layout import FRAMES_DIR, GT, META, POINT_COLUMNS, scan_sequences
-from benchbench.data.values import COORDINATE_MARGIN_PX
+from benchbench.data.values import COORDINATE_MARGIN_PX, name_problem
+from support.fuzzing import depths, fuzz
 
 SIZE = 32
 """Width and height of every generated image."""
-FUZZ = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 # numbers a reader must take, and ones it must refuse
 good_coordinate = st.floats(min_value=0, max_value=SIZE - 1, allow_nan=False)
@@ -128,9 +128,13 @@ def assert_names_files(error: BadInputError, root: Path) -> None:
     str(error)
 
 
-@FUZZ
-@given(files=st.lists(labelme_file(), min_size=1, max_size=3))
-def test_labelme_files_read_into_valid_values_or_raise_bad_input(files: list[bytes]) -> None:
+@depths(60, 1500)
+def test_labelme_files_read_into_valid_values_or_raise_bad_input(examples: int) -> None:
+    fuzz(examples, check_labelme_files, files=st.lists(labelme_file(), min_size=1, max_size=3))
+
+
+def check_labelme_files(files: list[bytes]) -> None:
+    """A LabelMe split of these label files reads into valid values or raises BadInputError naming its files."""
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
         images, labels = split_dirs(root, "test")
@@ -234,9 +238,13 @@ def meta_file(draw: st.DrawFn) -> bytes:
     return encoded(meta, draw(mangling))
 
 
-@FUZZ
-@given(data=st.data(), frames=st.integers(min_value=1, max_value=3))
-def test_sequence_files_read_into_valid_values_or_raise_bad_input(data: st.DataObject, frames: int) -> None:
+@depths(60, 1500)
+def test_sequence_files_read_into_valid_values_or_raise_bad_input(examples: int) -> None:
+    fuzz(examples, check_sequence_files, data=st.data(), frames=st.integers(min_value=1, max_value=3))
+
+
+def check_sequence_files(data: st.DataObject, frames: int) -> None:
+    """A sequence folder of these gt.csv and meta.json reads into valid values or raises BadInputError naming its files."""
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
         folder = root / "seq_a"
@@ -253,7 +261,8 @@ def test_sequence_files_read_into_valid_values_or_raise_bad_input(data: st.DataO
             event("sequence: read")
             assert len(records) == 1 and len(records[0]) == frames
             assert_valid_points(records[0].keypoints)
-            assert np.isfinite(records[0].time_s).all()
+            assert np.isfinite(records[0].time_s).all() and (np.diff(records[0].time_s) > 0).all()
+            assert name_problem(records[0].name, "name") is None
             assert_positive(records[0].meta["fps"])
             assert_positive(records[0].meta["mm_per_px"])
         for kind in ("full", "crop"):

@@ -32,9 +32,13 @@ def checked_points(points: Any, count: int, who: str) -> np.ndarray:
         raise ContractViolation(f"{who} returned a {describe_array(points)}; expected {expected}")
     if points.shape != (count, 3, 2):
         raise ContractViolation(f"{who} returned shape {points.shape} for {count} images; expected {expected}")
-    if np.isinf(points).any():
-        raise ContractViolation(f"{who} returned infinite points; expected {expected} (NaN for a point not found)")
-    return points.astype(np.float32, copy=False)
+    # checked as float32, what the metrics get: a float64 1e300 is finite but becomes infinite
+    with np.errstate(over="ignore"):
+        single = points.astype(np.float32, copy=False)
+    if np.isinf(single).any():
+        raise ContractViolation(f"{who} returned infinite points (or beyond float32's range); expected {expected} "
+                                "(NaN for a point not found)")
+    return single
 
 
 def check_corrupted(image: np.ndarray, keypoints: np.ndarray | None, result: Any, who: str) -> None:
@@ -69,10 +73,13 @@ def check_step(step: Any, who: str) -> TrackStep:
     """A tracker's answer for one frame; ContractViolation unless a TrackStep with 3×2 points and a verdict of VERDICTS."""
     if not isinstance(step, TrackStep):
         raise ContractViolation(f"{who} returned a {type(step).__name__}; expected a TrackStep")
-    if step.verdict not in VERDICTS:
+    if not (isinstance(step.verdict, str) and step.verdict in VERDICTS):
         raise ContractViolation(f"{who} returned verdict {step.verdict!r}; expected one of {', '.join(VERDICTS)}")
-    points = np.asarray(step.points)
-    if points.shape != (3, 2) or points.dtype.kind != "f":
+    try:
+        points = np.asarray(step.points)
+    except ValueError:  # nested lists of unequal lengths
+        points = step.points
+    if not isinstance(points, np.ndarray) or points.shape != (3, 2) or points.dtype.kind != "f":
         raise ContractViolation(f"{who} returned points as a {describe_array(points)}; expected a float array of shape (3, 2)")
     rules = step.fired_rules
     # a string is a sequence of its letters: "rule1" would be written as r;u;l;e;1
