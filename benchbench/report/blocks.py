@@ -8,8 +8,9 @@ import pandas as pd
 
 from benchbench.report.text import key_text
 
-DATA_KEYS: tuple[str, ...] = ("dataset", "corruption", "limit")
-"""Row keys that say which samples a row was measured on (besides the dataset.* and corruption.* options)."""
+DATA_KEYS: tuple[str, ...] = ("dataset", "corruption", "limit", "data")
+"""Row keys that say which samples a row was measured on (besides the dataset.* and corruption.* options);
+`data` is a table's one key naming them all."""
 
 
 def _data_rank(name: str) -> int | None:
