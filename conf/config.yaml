@@ -28,6 +28,15 @@ hydra:
   job:
     name: benchbench
     chdir: false
+  # the run's lines (its summary) go to the console as printed and into <run folder>/benchbench.log
+  job_logging:
+    formatters:
+      plain:
+        format: '%(message)s'
+    handlers:
+      console:
+        formatter: plain
+        stream: ext://sys.stdout
   callbacks:
     sweep_progress:
       _target_: benchbench.run.sweep.SweepProgress

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import importlib.util
+import time
 from pathlib import Path
 
 import numpy as np
@@ -395,6 +396,23 @@ def test_measure_speed_of_a_real_predictor_records_design_names_and_threads() ->
     assert set(speed) == {"latency_ms.p50", "latency_ms.p95", "throughput_fps.b4", "threads"}
     assert 0 < speed["latency_ms.p50"] <= speed["latency_ms.p95"]
     assert speed["throughput_fps.b4"] > 0 and speed["threads"] == 1.0
+
+
+def test_measure_speed_stops_at_its_time_budget_and_shows_its_progress(capsys: pytest.CaptureFixture[str]) -> None:
+    detector = tiny_detector(seed=15)
+    network = backend("onnxruntime", threads=1).prepare(detector)
+    calls: list[int] = []
+
+    def predict(inputs: np.ndarray) -> np.ndarray:
+        calls.append(len(inputs))
+        time.sleep(0.02)  # every call takes at least this long, so the budget allows at most 0.1 / 0.02 timed calls
+        return network(inputs)
+
+    speed = measure_speed(predict, detector.preprocess(sketches(1, seed=29)), warmup=1, repeats=1000, batch=4,
+                          budget_s=0.1, label="speed of the tiny net")
+    assert speed["latency_ms.p50"] >= 20.0
+    assert 1 + 1 <= calls.count(1) <= 1 + 6 and 1 + 1 <= calls.count(4) <= 1 + 6  # warm-up and timed calls
+    assert "speed of the tiny net" in capsys.readouterr().err
 
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
 import subprocess
 import sys
 from pathlib import Path
@@ -208,13 +210,36 @@ def test_a_run_generates_only_the_split_it_reads(tmp_path: Path) -> None:
     test = build_plugin("dataset", {"name": "synthetic_stills", "n_scenes": 6, "seed": 5, "split": "test",
                                     "cache_dir": str(tmp_path / "one"), "workers": 1})
     root = spec.folder(tmp_path / "one")
-    assert sorted(p.name for p in root.iterdir() if p.is_dir()) == ["test"]
+    assert not root.exists()  # nothing is generated before the data is read
     assert len(test) == crop_splits(spec).count("test") == 6
+    assert sorted(p.name for p in root.iterdir() if p.is_dir()) == ["test"]
     # the same crops, byte for byte, as a generation of every split writes
     whole = generate_stills(spec, tmp_path / "all", workers=1, progress=False)
     for image in (root / "test").rglob("*.png"):
         assert image.read_bytes() == (whole / image.relative_to(root)).read_bytes()
     assert sorted(p.name for p in whole.iterdir() if p.is_dir()) == ["test", "train", "val"]
+
+
+@pytest.mark.parametrize("swing_shifts", [0, 3])
+def test_a_limited_run_generates_only_the_scenes_of_its_first_images(tmp_path: Path, swing_shifts: int) -> None:
+    node = {"name": "synthetic_stills", "n_scenes": 30, "seed": 5, "split": "val", "workers": 1,
+            "swing_shifts": swing_shifts}
+    limited = build_plugin("dataset", {**node, "cache_dir": str(tmp_path / "limited")})
+    limited.take(4)
+    first = list(itertools.islice(limited, 4))
+    folders = [p for p in (tmp_path / "limited").rglob("manifest.json")]
+    (folder,) = folders
+    assert "-first" in folder.parent.name
+    whole = list(build_plugin("dataset", {**node, "cache_dir": str(tmp_path / "whole")}))
+    assert len(first) == 4 and len(limited) < len(whole)
+    for mine, theirs in zip(first, whole):  # the same images, labels and meta as the whole split's first ones
+        assert np.array_equal(mine.image, theirs.image) and np.array_equal(mine.keypoints, theirs.keypoints)
+        assert dataclasses.replace(mine.meta, source="") == dataclasses.replace(theirs.meta, source="")
+    # a whole split in the cache is read as it is
+    cached = build_plugin("dataset", {**node, "cache_dir": str(tmp_path / "whole")})
+    cached.take(4)
+    assert len(cached) == len(whole)
+    assert limited.fingerprint() == cached.fingerprint()
 
 
 def test_a_set_generated_as_one_folder_is_replaced_by_split_folders(tmp_path: Path) -> None:

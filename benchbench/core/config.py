@@ -12,7 +12,7 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
 
 from benchbench.core.contracts import Plugin
-from benchbench.core.ranges import ConfigProblem, at_least, between, found, raise_if_any
+from benchbench.core.ranges import ConfigProblem, at_least, between, found, positive, raise_if_any
 from benchbench.core.registry import AXES, LoadedPlugin, PluginError, load_plugins
 
 
@@ -37,16 +37,24 @@ class OutputConfig:
 class SpeedConfig:
     """How the run measures the speed of its detector."""
 
-    enabled: bool = True
+    enabled: bool | None = None
+    """Unset: measured in a run over the whole dataset, not in one with limit= (a quick look); true or false:
+    always or never."""
     warmup: int = 5
     """Untimed calls before timing, of the speed measurement and (at batch 1) of the pipeline's predictor."""
     repeats: int = 30
     batch: int = 16
+    budget_s: float = 20.0
+    """At most this many seconds of timed calls for the latency, and as many for the throughput."""
 
     def check(self) -> list[ConfigProblem]:
-        """Counts the measurement can work with."""
+        """Counts and a budget the measurement can work with."""
         return found(at_least("warmup", self.warmup, 0, integer=True), at_least("repeats", self.repeats, 1, integer=True),
-                     between("batch", self.batch, 1, MAX_BATCH, integer=True))
+                     between("batch", self.batch, 1, MAX_BATCH, integer=True), positive("budget_s", self.budget_s))
+
+    def wanted(self, limit: int | None) -> bool:
+        """Whether a run with this limit measures speed."""
+        return self.enabled if self.enabled is not None else not limit
 
 
 @dataclass

@@ -75,6 +75,10 @@ class Sample:
 class Dataset(Plugin):
     """A finite, ordered source of samples; frames of one sequence come in order."""
 
+    def take(self, count: int) -> None:
+        """Only the first `count` samples will be read (a run's limit=): a dataset that makes its data may make
+        only those, before its first len() or iteration (default: nothing; the reader stops after `count`)."""
+
     def __len__(self) -> int:
         raise NotImplementedError
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import logging
 import os
 import sys
 from pathlib import Path
@@ -174,8 +175,8 @@ def main() -> int:
     def task(cfg: DictConfig) -> dict[str, Any]:
         record = run(cfg, Path(HydraConfig.get().runtime.output_dir))
         statuses.append(record.get("status", "failed"))
-        if cfg.output.summary:
-            print(format_summary(record))
+        if cfg.output.summary:  # logged: to the console and the run folder's benchbench.log
+            logging.getLogger("benchbench.run").info(format_summary(record))
         return record
 
     ENDED.clear()  # the tally of this call's sweep only

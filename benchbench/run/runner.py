@@ -18,7 +18,7 @@ import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
-from benchbench.core.config import build_plugin, check_run_config
+from benchbench.core.config import SpeedConfig, build_plugin, check_run_config
 from benchbench.core.contracts import (
     Backend,
     BackendUnavailable,
@@ -175,6 +175,8 @@ def evaluate(stages: Stages, cfg: DictConfig, run_dir: Path) -> tuple[dict[str, 
         video_dir=run_dir / "videos" if cfg.output.video else None,
     )
     loop.warm_up(cfg.speed.warmup)
+    if cfg.limit:
+        stages.dataset.take(cfg.limit)
     samples = itertools.islice(iter(stages.dataset), cfg.limit) if cfg.limit else iter(stages.dataset)
     total = min(len(stages.dataset), cfg.limit) if cfg.limit else len(stages.dataset)
     world = WorldTime()
@@ -188,8 +190,9 @@ def evaluate(stages: Stages, cfg: DictConfig, run_dir: Path) -> tuple[dict[str, 
     metrics = frame_metrics(frames)
     metrics.update(pipeline_complexity(stages.detector, stages.refiner))
     metrics.update(loop.clock.figures())
-    if cfg.speed.enabled:
-        metrics.update(measure_detector_speed(stages.detector, loop.predict, cfg))
+    speed = OmegaConf.to_object(cfg.speed)
+    if speed.wanted(cfg.limit):
+        metrics.update(measure_detector_speed(stages.detector, loop.predict, speed, cfg.seed, stages.backend.config.name))
     timings = {"pipeline_s": loop.clock.pipeline_s, "frames": float(len(frames))}
     return metrics, timings, frames
 
@@ -234,8 +237,11 @@ def frame_metrics(frames: pd.DataFrame) -> dict[str, float]:
     return metrics
 
 
-def measure_detector_speed(detector: Detector, predict: Callable[[np.ndarray], np.ndarray], cfg: DictConfig) -> dict[str, float]:
-    """Latency and throughput of the detector on this run's backend."""
+def measure_detector_speed(detector: Detector, predict: Callable[[np.ndarray], np.ndarray], speed: SpeedConfig, seed: int,
+                           backend: str) -> dict[str, float]:
+    """Latency and throughput of the detector on this run's backend, with a progress bar naming what is measured."""
     size = detector.input_size or (CROP_SIZE, CROP_SIZE)
-    example = np.random.default_rng(cfg.seed).integers(0, 256, (1, size[1], size[0], 3), dtype=np.uint8)
-    return measure_speed(predict, example, warmup=cfg.speed.warmup, repeats=cfg.speed.repeats, batch=cfg.speed.batch)
+    example = np.random.default_rng(seed).integers(0, 256, (1, size[1], size[0], 3), dtype=np.uint8)
+    label = f"speed on {backend}: latency at batch 1, throughput at batch {speed.batch} (at most {speed.budget_s:g} s each)"
+    return measure_speed(predict, example, warmup=speed.warmup, repeats=speed.repeats, batch=speed.batch,
+                         budget_s=speed.budget_s, label=label)

@@ -42,6 +42,9 @@ def format_summary(record: dict[str, Any]) -> str:
     width = max((len(name) for name, _ in shown), default=0)
     lines.extend(f"  {name:<{width}}  {_fmt(value)}" for name, value in shown)
     lines.extend(sequence_lines(metrics))
+    config = record.get("config", {})
+    if record.get("status") == "ok" and config.get("limit") and config.get("speed", {}).get("enabled") is None:
+        lines.append("  speed: not measured in a run with limit= (speed.enabled=true measures it)")
     if record.get("artifacts", {}).get("record"):
         lines.append(f"  record: {record['artifacts']['record']}")
     if record.get("kept_ok_record"):

@@ -151,6 +151,8 @@ def load_split(dataset: DictConfig, split: str, limit: int = 0) -> Split:
     """Decode a dataset split once into arrays (epochs then never touch the files again)."""
     node = OmegaConf.merge(dataset, {"split": split})
     data = build_plugin("dataset", node)
+    if limit:
+        data.take(limit)
     images, points, scale = [], [], []
     total = min(len(data), limit) if limit else len(data)
     for sample in tqdm(data, total=total, desc=f"loading {split}", unit="img", leave=False):

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
+from functools import cached_property
 from typing import Iterator
 
 from benchbench.core.contracts import Dataset, PluginConfig, Sample
 from benchbench.core.ranges import ConfigProblem, at_least, found, one_of, positive_range
 from benchbench.data.synthetic.geometry import WHEEL_POINTS
-from benchbench.data.synthetic.stills import SPLITS, StillsSpec, generate_stills
-from benchbench.data.synthetic.swing import generate_swing
+from benchbench.data.synthetic.stills import SPLITS, StillsSpec, stills_split
+from benchbench.data.synthetic.swing import generate_swing, swing_folder
 from benchbench_plugins.datasets.labelme import LabelMeStills
 
 
@@ -17,7 +18,8 @@ class SyntheticStills(Dataset):
     """256×256 RoI crops (kind=crop) or 1920×1080 full frames (kind=full) of generated scenes.
 
     Generated once per parameter set and split into <cache>/synthetic/stills-<hash>/<split>/ in the
-    paper's LabelMe layout (only the split a run reads), then read like any user's LabelMe folder.
+    paper's LabelMe layout (only the split a run reads; with a run's limit=N, only the scenes of its first
+    N images, in <split>-first<scenes>/), then read like any user's LabelMe folder.
     """
 
     @dataclass
@@ -54,18 +56,28 @@ class SyntheticStills(Dataset):
     def __init__(self, config: "SyntheticStills.Config") -> None:
         super().__init__(config)
         self.spec = StillsSpec(**{f.name: getattr(config, f.name) for f in fields(StillsSpec)})
-        cache = config.cache_dir or None
-        self.root = (
-            generate_swing(self.spec, config.split, config.swing_shifts, cache, config.workers) if config.swing_shifts
-            else generate_stills(self.spec, cache, config.workers, kind=config.kind, splits=[config.split])
+        self.cache = config.cache_dir or None
+        self.root = (swing_folder(self.spec, config.split, config.swing_shifts, self.cache) if config.swing_shifts
+                     else self.spec.folder(self.cache, config.kind))
+        self.first = 0
+
+    def take(self, count: int) -> None:
+        """Generate only the scenes that hold the split's first `count` images, unless the whole split is cached."""
+        self.first = count
+
+    @cached_property
+    def _reader(self) -> LabelMeStills:
+        """The split's LabelMe folder, generated at the first len() or iteration."""
+        config = self.config
+        folder = (
+            generate_swing(self.spec, config.split, config.swing_shifts, self.cache, config.workers, first=self.first)
+            if config.swing_shifts
+            else stills_split(self.spec, config.split, self.cache, config.workers, kind=config.kind, first=self.first)
         )
-        # a stills folder holds each split in a LabelMe folder of its own; a swing folder is one
-        split_root = self.root if config.swing_shifts else self.root / config.split
         reader_config = LabelMeStills.Config(
-            name="labelme", root=str(split_root), split=config.split,
-            suffix="256" if config.kind == "crop" else "full",
+            name="labelme", root=str(folder), split=config.split, suffix="256" if config.kind == "crop" else "full",
         )
-        self._reader = LabelMeStills(reader_config, check_images=False)
+        return LabelMeStills(reader_config, check_images=False)
 
     def __len__(self) -> int:
         return len(self._reader)

@@ -16,7 +16,8 @@ import numpy as np
 from tqdm import tqdm
 
 from benchbench.core import paths
-from benchbench.data.cache import MANIFEST, META, cached_folder, generation_lock, params_hash, without_defaults
+from benchbench.data.cache import (MANIFEST, META, cached_folder, generation_lock, manifest_problem, params_hash,
+                                   without_defaults)
 from benchbench.data.labelme import write_sample
 from benchbench.data.synthetic.crops import centred_box, crop_boxes
 from benchbench.data.synthetic.geometry import DEFAULT_WHEEL_POINT
@@ -151,6 +152,21 @@ def drop_whole_set_layout(root: Path) -> None:
                 path.unlink()
 
 
+def leading_scenes(scenes: Sequence[int], images_per_scene: Sequence[int], count: int) -> list[int]:
+    """The fewest first scenes whose images add up to `count` (all of them where they hold fewer)."""
+    total = 0
+    for taken, images in enumerate(images_per_scene, start=1):
+        total += images
+        if total >= count:
+            return list(scenes[:taken])
+    return list(scenes)
+
+
+def first_folder(whole: Path, scenes: int) -> Path:
+    """Where the first `scenes` scenes of a split are cached apart from the whole split (a run with limit=)."""
+    return whole.with_name(f"{whole.name}-first{scenes}")
+
+
 def generate_stills(spec: StillsSpec, cache_dir: str | Path | None = None, workers: int = 0,
                     progress: bool = True, kind: str = "crop", splits: Sequence[str] = SPLITS) -> Path:
     """The folder of the crops of `spec` (or of its full frames, kind='full'), with each of `splits` generated
@@ -162,22 +178,39 @@ def generate_stills(spec: StillsSpec, cache_dir: str | Path | None = None, worke
     unknown = [s for s in splits if s not in SPLITS]
     if unknown:
         raise ValueError(f"unknown split {unknown[0]!r}; expected one of {', '.join(SPLITS)}")
+    root = spec.folder(cache_dir, kind)
+    for split in splits:
+        stills_split(spec, split, cache_dir, workers, progress, kind)
+    return root
+
+
+def stills_split(spec: StillsSpec, split: str, cache_dir: str | Path | None = None, workers: int = 0,
+                 progress: bool = True, kind: str = "crop", first: int = 0) -> Path:
+    """The LabelMe folder of one split of `spec`, generated unless cached; with `first`, where the whole split
+    is not cached, a folder of the leading scenes that hold its first `first` images (the same images)."""
     assignment = crop_splits(spec)
     root = spec.folder(cache_dir, kind)
     drop_whole_set_layout(root)
-    for split in splits:
-        scenes = split_scenes(spec, assignment, kind, split)
+    whole = root / split
+    scenes = split_scenes(spec, assignment, kind, split)
+    folder = whole
+    if first and manifest_problem(whole) is not None:
+        counts = [1 if kind == "full" else scene_crop_splits(spec, i, assignment).count(split) for i in scenes]
+        leading = leading_scenes(scenes, counts, first)
+        if len(leading) < len(scenes):
+            scenes, folder = leading, first_folder(whole, len(leading))
 
-        def fill(tmp: Path, split: str = split, scenes: list[int] = scenes) -> dict[str, Any]:
-            jobs = [(spec, i, tmp, assignment, kind, split) for i in scenes]
-            total = assignment.count(split) if kind == "crop" else len(scenes)
-            bar = tqdm(total=total, desc=f"synthetic stills ({kind}, {split})", unit=kind, disable=not progress)
-            # a scene is a fraction of a second of work: handed out one at a time, they keep every worker
-            # busy to the end, even a few scenes on many cores
-            for done in render_parallel(_work, jobs, workers, chunksize=1):
-                bar.update(done)
-            bar.close()
-            return {"spec": spec.key(), "kind": f"synthetic_stills_{kind}", "split": split, "counts": {split: total}}
+    def fill(tmp: Path) -> dict[str, Any]:
+        jobs = [(spec, i, tmp, assignment, kind, split) for i in scenes]
+        total = (sum(scene_crop_splits(spec, i, assignment).count(split) for i in scenes) if kind == "crop"
+                 else len(scenes))
+        bar = tqdm(total=total, desc=f"synthetic stills ({kind}, {split})", unit=kind, disable=not progress)
+        # a scene is a fraction of a second of work: handed out one at a time, they keep every worker
+        # busy to the end, even a few scenes on many cores
+        for done in render_parallel(_work, jobs, workers, chunksize=1):
+            bar.update(done)
+        bar.close()
+        return {"spec": spec.key(), "kind": f"synthetic_stills_{kind}", "split": split, "counts": {split: total},
+                **({"scenes": len(scenes)} if folder != whole else {})}
 
-        cached_folder(root / split, fill)
-    return root
+    return cached_folder(folder, fill)

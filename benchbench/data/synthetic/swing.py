@@ -15,13 +15,14 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from benchbench.data.cache import cached_folder, params_hash
+from benchbench.data.cache import cached_folder, manifest_problem, params_hash
 from benchbench.data.labelme import write_sample
 from benchbench.data.synthetic.crops import crop_boxes
 from benchbench.data.synthetic.render import frame_keypoints, render
 from benchbench.data.synthetic.sampling import sample_scene
 from benchbench.data.synthetic.scene import build_scene
-from benchbench.data.synthetic.stills import SPLITS, StillsSpec, crop_splits, scene_info, scene_rng, scene_split
+from benchbench.data.synthetic.stills import (SPLITS, StillsSpec, crop_splits, first_folder, leading_scenes, scene_info,
+                                              scene_rng, scene_split)
 from benchbench.data.workers import render_parallel
 from benchbench.core.keypoints import crop_offset
 
@@ -79,19 +80,28 @@ def _work(job: tuple[StillsSpec, int, int, Path, str]) -> int:
 
 
 def generate_swing(spec: StillsSpec, split: str, shifts: int, cache_dir: str | Path | None = None,
-                   workers: int = 0, progress: bool = True) -> Path:
-    """The folder of the swing sets of one split of `spec`, generated first unless already cached."""
+                   workers: int = 0, progress: bool = True, first: int = 0) -> Path:
+    """The folder of the swing sets of one split of `spec`, generated first unless already cached; with `first`,
+    where the whole split is not cached, a folder of the leading sets that hold its first `first` images."""
     if shifts < 2:
         raise ValueError(f"a swing set needs at least 2 wheel positions, got swing_shifts={shifts}")
     if split not in SPLITS:
         raise ValueError(f"unknown split {split!r}; swing sets exist for {', '.join(SPLITS)}")
+    whole = swing_folder(spec, split, shifts, cache_dir)
+    scenes = split_scenes(spec, split)
+    folder = whole
+    if first and manifest_problem(whole) is not None:
+        leading = leading_scenes(scenes, [shifts] * len(scenes), first)
+        if len(leading) < len(scenes):
+            scenes, folder = leading, first_folder(whole, len(leading))
 
     def fill(tmp: Path) -> dict[str, Any]:
-        jobs = [(spec, i, shifts, tmp, split) for i in split_scenes(spec, split)]
+        jobs = [(spec, i, shifts, tmp, split) for i in scenes]
         bar = tqdm(total=len(jobs) * shifts, desc=f"swing sets ({split})", unit="crop", disable=not progress)
         for done in render_parallel(_work, jobs, workers):
             bar.update(done)
         bar.close()
-        return {"spec": swing_key(spec, split, shifts), "counts": {split: len(jobs) * shifts}, "kind": "synthetic_swing"}
+        return {"spec": swing_key(spec, split, shifts), "counts": {split: len(jobs) * shifts}, "kind": "synthetic_swing",
+                **({"scenes": len(scenes)} if folder != whole else {})}
 
-    return cached_folder(swing_folder(spec, split, shifts, cache_dir), fill)
+    return cached_folder(folder, fill)
