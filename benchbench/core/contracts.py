@@ -164,6 +164,11 @@ class Detector(Plugin):
         `fit_split` (e.g. "train") and the dataset has splits.
         """
 
+    def fit_count(self) -> int | None:
+        """The most training samples fit() takes, the split's first ones, so that the runner reads (and a generated
+        dataset makes) only those; None (the default): the whole split."""
+        return None
+
     def begin_sequence(self, samples: Sequence[Sample]) -> None:
         """Calibrate on the first (RoI-cropped) frames of a sequence before its frames are predicted (default: nothing)."""
 

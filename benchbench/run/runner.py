@@ -163,7 +163,7 @@ def evaluate(stages: Stages, cfg: DictConfig, run_dir: Path) -> tuple[dict[str, 
     # Datasets of sequences have no splits: a detector then calibrates in begin_sequence only.
     if fit_split and "split" in cfg.dataset:
         train_cfg = OmegaConf.merge(cfg.dataset, {"split": fit_split})
-        stages.detector.fit(list(build_plugin("dataset", train_cfg)))
+        stages.detector.fit(fit_samples(stages.detector, build_plugin("dataset", train_cfg), stages.names["detector"]))
     loop = Loop(
         roi=stages.roi,
         detector=stages.detector,
@@ -195,6 +195,17 @@ def evaluate(stages: Stages, cfg: DictConfig, run_dir: Path) -> tuple[dict[str, 
         metrics.update(measure_detector_speed(stages.detector, loop.predict, speed, cfg.seed, stages.backend.config.name))
     timings = {"pipeline_s": loop.clock.pipeline_s, "frames": float(len(frames))}
     return metrics, timings, frames
+
+
+def fit_samples(detector: Detector, train: Dataset, name: str) -> list[Sample]:
+    """The training samples the detector fits on: the split's first fit_count() ones (all where None), said on stderr."""
+    count = detector.fit_count()
+    if count:
+        train.take(count)
+    samples = list(itertools.islice(train, count) if count else train)
+    print(f"benchbench: fitting {name} on {len(samples)} samples of the {train.config.split!r} split"
+          + (f" (its first {count} at most)" if count else ""), file=sys.stderr)
+    return samples
 
 
 def make_predict(detector: Detector, backend: Backend) -> ImagePredictor:

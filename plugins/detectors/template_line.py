@@ -173,7 +173,7 @@ class TemplateLineDetector(Detector):
         first_frame_labels: bool = True
         """Sequences: a labelled first frame stands for the manual selection of [32]."""
         fit_max_samples: int = 400
-        """At most this many training samples are used for the template and the bias."""
+        """The template and the bias come from the first this many training samples (the runner reads no more)."""
 
         def check(self) -> list[ConfigProblem]:
             """Sizes and counts of at least 1 (an odd blur), shares and angles within their meaning."""
@@ -338,14 +338,16 @@ class TemplateLineDetector(Detector):
             steps=np.asarray(steps),
         )
 
+    def fit_count(self) -> int:
+        """fit_max_samples: the runner reads no more of the training split."""
+        return self.config.fit_max_samples
+
     def fit(self, samples: Sequence[Sample]) -> None:
         """Calibrate for stills on labelled training samples (crops, or full frames cropped by meta.roi_box)."""
         labelled = [s for s in samples if s.keypoints is not None and np.isfinite(s.keypoints).all()]
         if not labelled:
             raise ValueError("template_line: fit() needs labelled samples")
-        if len(labelled) > self.config.fit_max_samples:
-            rng = np.random.default_rng(0)
-            labelled = [labelled[i] for i in rng.choice(len(labelled), self.config.fit_max_samples, replace=False)]
+        labelled = labelled[: self.config.fit_max_samples]
         crops = [as_crop(s, CROP_SIZE) for s in labelled]
         reference = self._reference_from(crops)
         detected = np.stack([self._detect(self._views(c.image), reference, None) for c in crops])
