@@ -157,3 +157,14 @@ def test_the_html_page_shows_its_progress_and_a_plain_table_does_not(results, ca
     assert "reading records" in progress and "drawing figures" in progress
     assert main([str(results), "--out", str(results / "plain")]) == 0
     assert "reading records" not in capsys.readouterr().err
+
+
+def test_bins_figure_heads_the_rows_of_each_data_and_names_bars_by_the_rest(tmp_path):
+    bins = ("bin_0_1", "bin_1_5", "bin_5_20", "bin_gt_20")
+    for key, detector, severity in (("a1", "a", 1), ("b1", "b", 1), ("a5", "a", 5)):
+        write(tmp_path, key, detector=detector, severity=severity,
+              **{f"{b}.mean3": v for b, v in zip(bins, (0.4, 0.3, 0.2, 0.1))})
+    assert main([str(tmp_path)]) == 0
+    svg = (tmp_path / "report" / "bins_mean3.svg").read_text()
+    assert "corruption.severity=1" in svg and "corruption.severity=5" in svg  # one heading per data
+    assert "fog, 1, a" not in svg and "a, none" not in svg  # a bar is named by its detector alone

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from typing import Sequence
 
 import pandas as pd
 
@@ -62,9 +62,3 @@ def block_labels(table: pd.DataFrame, within: Sequence[str] = ()) -> pd.Series:
     if not names:
         return pd.Series("", index=keys.index)
     return keys[names].apply(lambda row: ", ".join(f"{n}={v}" for n, v in row.items()), axis=1)
-
-
-def row_label(index: Any, names: Sequence[str], shown: Sequence[str]) -> str:
-    """A row's values of the `shown` keys as 'value, value' (its index tuple ordered as `names`)."""
-    values = dict(zip(names, index if isinstance(index, tuple) else (index,)))
-    return ", ".join(key_text(values[n]) for n in shown) or "all"

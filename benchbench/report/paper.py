@@ -15,13 +15,13 @@ from typing import Any, Callable
 import pandas as pd
 from tqdm import tqdm
 
-from benchbench.metrics.bins import BIN_NAMES
 from benchbench.report.blocks import is_data_key
 from benchbench.report.cells import MISSING, key_text
 from benchbench.report.columns import VARIANT
 from benchbench.report.grouping import config_columns, hashable
 from benchbench.report.tab5 import FPS_METRICS, precision_changes, tab5
-from benchbench.report.tables import bins_figure, load_records, make_table, tab4, write_tables
+from benchbench.report.figures import bin_columns, bins_figure
+from benchbench.report.tables import load_records, make_table, tab4, write_tables
 
 PAPER_VALUES: dict[str, dict[str, Any]] = {
     "fig9.lightpointnet.bin_0_1.P_w": {"value": "≈ 70%", "where": "Fig. 9"},
@@ -160,7 +160,7 @@ def _bins(summary: Summary, frame: pd.DataFrame, figure: str, corruption: str, o
     title = f"{figure}: x-error bins on test stills, corruption={corruption}"
     data = stills(frame, corruption)
     stem = figure.lower().replace(". ", "")
-    metrics = [f"{b}.{p}" for p in BIN_POINTS for b in BIN_NAMES]
+    metrics = [column for point in BIN_POINTS for column in bin_columns(point)]
     try:
         table = make_table(data, None, metrics)
     except (ValueError, KeyError) as exc:
@@ -170,7 +170,7 @@ def _bins(summary: Summary, frame: pd.DataFrame, figure: str, corruption: str, o
                            "synthetic test stills.")
     if figures:
         for point in ("mean3", "P_w", "P_r1"):
-            written += bins_figure(data, None, point, out / f"{stem}_bins_{point}")
+            written += bins_figure(make_table(data, None, bin_columns(point)), point, out / f"{stem}_bins_{point}")
     summary.section(title, written)
     names = list(table.index.names)
     detector = names.index("detector")

@@ -10,11 +10,10 @@ from typing import Any, Iterable
 import pandas as pd
 from tqdm import tqdm
 
-from benchbench.metrics.bins import BIN_NAMES
 from benchbench.metrics.sequence import implausibility_table
-from benchbench.plots.save import save_figure
-from benchbench.report.blocks import constant_keys, data_first, is_data_key, row_label, varying_keys
+from benchbench.report.blocks import data_first
 from benchbench.report.cells import to_markdown
+from benchbench.report.figures import bin_columns, bins_figure
 from benchbench.report.grouping import RECORD, RECORDS, aggregate, honest_by, row_statuses, row_values
 from benchbench.report.latex import to_latex
 from benchbench.report.reference import SOURCE, reference_dir, with_reference_rows
@@ -150,47 +149,6 @@ def write_tables(table: pd.DataFrame, out_dir: Path, stem: str = "table", best_w
     return paths
 
 
-BIN_LABELS: tuple[str, ...] = ("0–1 px", "1–5 px", "5–20 px", "miss (> 20 px)")
-BIN_COLOURS: tuple[str, ...] = ("#2b8a3e", "#74b816", "#f59f00", "#e03131")
-
-
-def bins_figure(frame: pd.DataFrame, by: list[str] | None, point: str, path: Path) -> list[Path]:
-    """Stacked bars of the x-error bins of one point (or mean3) per row, like Fig. 9 and 13; [] if no bins."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    columns = [f"{b}.{point}" for b in BIN_NAMES]
-    table = make_table(frame, by, columns)
-    if table[columns].isna().all().all():
-        return []
-    # a row is named by the keys that tell it from the others; those every row shares make the title
-    names = list(table.index.names)
-    shown = varying_keys(table) or [n for n in names if not is_data_key(n)][:1] or names[:1]
-    labels = [row_label(idx, names, shown) for idx in table.index]
-    title = ", ".join(f"{k}={v}" for k, v in constant_keys(table).items() if k not in shown)
-    # Horizontal bars: the figure grows in height with the rows and every label reads level.
-    fig, ax = plt.subplots(figsize=(8, 1.6 + 0.32 * len(labels)))
-    left = pd.Series(0.0, index=table.index)
-    for column, name, colour in zip(columns, BIN_LABELS, BIN_COLOURS):
-        values = table[column].fillna(0.0) * 100
-        ax.barh(labels, values, left=left, label=name, color=colour)
-        left = left + values
-    ax.set_xlabel(f"share of {point} x-errors (%)")
-    ax.set_ylabel(", ".join(shown))
-    ax.set_title(title, fontsize=8, loc="left")
-    ax.set_xlim(0, 100)
-    ax.invert_yaxis()  # the first row on top, as in the table
-    # Outside the axes: bars reach 100%, so any corner inside would hide one of them.
-    ax.legend(title="|x error|", loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8)
-    plt.setp(ax.get_yticklabels(), fontsize=8)
-    fig.tight_layout()
-    written = save_figure(fig, path)
-    plt.close(fig)
-    return written
-
-
 def main(argv: list[str] | None = None) -> int:
     """Read records, print the Markdown table, write the table files and figures."""
     parser = argparse.ArgumentParser(
@@ -272,7 +230,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_figures and args.table == "metrics":
         for point in tqdm(("mean3", "P_w", "P_r1"), desc="drawing figures", unit="figure", disable=not args.html,
                           file=sys.stderr):
-            written.extend(bins_figure(frame, by, point, out / f"bins_{point}"))
+            written.extend(bins_figure(make_table(frame, by, bin_columns(point)), point, out / f"bins_{point}"))
     if args.html:
         from benchbench.report.html import write_page
 
