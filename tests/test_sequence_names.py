@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from benchbench.data.sequence_layout import META
+from benchbench.data.sequence_layout import GT, META
 from benchbench.data.video import VideoWriter
 from support.inprocess import install_plugins, run_once
 from support.sequence_folders import SIZE, write_sequence
@@ -28,6 +28,16 @@ def test_a_meta_name_with_a_path_or_formula_fails_naming_meta_json(tmp_path: Pat
     assert f"{folder / META}: name (meta.json's, else the folder's) must be a name" in record["error"], record["error"]
     assert repr(name) in record["error"]
     assert videos_written(tmp_path) == []
+
+
+def test_a_corner_case_label_that_is_a_formula_fails_naming_gt_csv(tmp_path: Path) -> None:
+    folder = write_sequence(tmp_path / "data" / "seq_a")
+    rows = (folder / GT).read_text().splitlines()
+    (folder / GT).write_text("\n".join([rows[0] + ",corner_case", *(row + ",=HYPERLINK(1)" for row in rows[1:])]) + "\n")
+    record = run_once(tmp_path / "results", "dataset=labelled_sequences", f"dataset.root={tmp_path / 'data'}",
+                      "detector=template_line", "tracker=none")
+    assert record["status"] == "failed"
+    assert f"{folder / GT}: corner_case must be a name" in record["error"], record["error"]
 
 
 def test_a_plain_name_writes_its_video_in_the_run_folder(tmp_path: Path) -> None:

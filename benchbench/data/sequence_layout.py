@@ -176,7 +176,13 @@ def _read_gt(path: Path, fps: float, problems: list[Problem]) -> tuple[np.ndarra
     if not np.array_equal(frames, np.arange(len(frames))):
         problems.append(Problem(path, "frame column must count 0, 1, 2, ... one row per frame"))
         return None
-    return points, times, [r.get("corner_case") or None for r in rows]
+    corners = [r.get("corner_case") or None for r in rows]
+    # a label is written into predictions.csv: a spreadsheet would run one starting with = as a formula
+    wrong = next(filter(None, (name_problem(label, "corner_case") for label in corners if label)), None)
+    if wrong:
+        problems.append(Problem(path, wrong))
+        return None
+    return points, times, corners
 
 
 def read_sequence(folder: Path, problems: list[Problem]) -> SequenceRecord | None:
