@@ -2,9 +2,10 @@
 
 It sees each frame's RoI crop beside the points (Tracker.wants_frames). Two bands of the crop are
 registered in x at sub-pixel precision (plugins/trackers/registration.py): the flange's outline
-above P_w, and the rail head about P_r1 and P_r2, which stay in view while the background runs
-past. Each band is matched against a key frame, not the frame before, so that the errors of the
-shifts do not add up into a drift while the key holds; a band whose match falls below
+above P_w, and the rail head from P_r1 to P_r2 in a few rows about their row (one band for both
+edges: the gauge-side edge alone is too faint in shadow to match), which stay in view while the
+background runs past. Each band is matched against a key frame, not the frame before, so that
+the errors of the shifts do not add up into a drift while the key holds; a band whose match falls below
 `min_score` (occlusion, blur) or runs out of its search range takes the current frame as its new
 key.
 
@@ -68,7 +69,7 @@ class FrameFlowTracker(Tracker):
         """The wheel's band relative to P_w: left, right, top, bottom (the flange's outline above the tip)."""
         rail_margin_px: int = 12
         """Columns beyond P_r1 and P_r2 in the rail head's band."""
-        rail_rows_px: tuple[int, int] = (-4, 10)
+        rail_rows_px: tuple[int, int] = (-3, 3)
         """The rail head's band's top and bottom relative to the rail points' row."""
 
         def check(self) -> list[ConfigProblem]:
@@ -111,10 +112,10 @@ class FrameFlowTracker(Tracker):
                 self.keys = [self.keyed(image, k) for k in range(2)]
             self.previous_image = image
             return TrackStep(points=out.astype(np.float32), verdict=check.verdict, fired_rules=check.fired)
-        shifts = [self.shift(image, k) for k in range(2)]
-        registered = all(np.isfinite(shifts))
-        motion = np.array([shifts[0], shifts[1], shifts[1]])
+        wheel, rail = (self.shift(image, k) for k in range(2))
+        motion = np.array([wheel, rail, rail])
         lost = ~np.isfinite(motion)
+        registered = not lost.any()
         self.x = self.x + np.where(lost, 0.0, motion)
         self.variance += np.where(lost, self.config.lost_sigma_px**2, self.config.shift_sigma_px**2)
         if not check.rejected:
@@ -157,11 +158,12 @@ class FrameFlowTracker(Tracker):
             return float("nan")
         search = self.config.search_px
         found_shift = band_shift(key.image, image, key.band, search)
-        if found_shift.score >= self.config.min_score and abs(found_shift.dx) < search - 0.5:
+        min_score = self.config.min_score
+        if found_shift.score >= min_score and abs(found_shift.dx) < search - 0.5:
             step, key.last_dx = found_shift.dx - key.last_dx, found_shift.dx
             return step
         # the key no longer matches: the step from the previous frame, then this frame as the new key
         assert self.previous_image is not None
         recent = band_shift(self.previous_image, image, self.band(image, which), search)
         self.keys[which] = self.keyed(image, which)
-        return recent.dx if recent.score >= self.config.min_score else float("nan")
+        return recent.dx if recent.score >= min_score else float("nan")
