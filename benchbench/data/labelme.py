@@ -2,7 +2,8 @@
 
 Each JSON holds one point shape per virtual point (`shapes[k].points[0]`). Points are
 assigned to P_w, P_r1, P_r2 by shape label where every label names one of them (``P_w``,
-``Pw``, ``p-r1`` ... all count), else by the order of the shapes. benchbench writes its own
+``Pw``, ``p-r1`` ... all count), else, where no label names one, by the order of the shapes;
+labels naming only some of them are refused. benchbench writes its own
 extras (mm_per_px, RoI box, scene parameters) under the top-level key ``benchbench``, which
 LabelMe ignores.
 """
