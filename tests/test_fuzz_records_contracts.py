@@ -90,6 +90,12 @@ def test_record_files_read_into_the_runners_shape_or_are_named(examples: int) ->
 
 weird_number = st.sampled_from([np.nan, np.inf, -np.inf, 1e6, -1e6, 1e300, 0.0, -0.0, 255.0, 256.0])
 
+def cast(values: list[float], dtype: Any) -> np.ndarray:
+    """Values as an array of `dtype`, those beyond its range infinite (as a plugin's cast makes them)."""
+    with np.errstate(over="ignore"):
+        return np.asarray(values, dtype=dtype)
+
+
 @st.composite
 def answer(draw: st.DrawFn) -> Any:
     """A detector's answer for two images: a float array of points with odd values, or anything else."""
@@ -101,7 +107,7 @@ def answer(draw: st.DrawFn) -> Any:
         shape = draw(st.sampled_from([(2, 3, 2), (1, 3, 2), (3, 2), (2, 2, 3), (0, 3, 2), (2, 3, 2, 1)]))
         return np.zeros(shape, dtype)
     values = draw(st.lists(st.one_of(st.floats(-10, 300), weird_number), min_size=12, max_size=12))
-    return np.asarray(values, dtype=draw(st.sampled_from([np.float32, np.float64, np.float16]))).reshape(2, 3, 2)
+    return cast(values, draw(st.sampled_from([np.float32, np.float64, np.float16]))).reshape(2, 3, 2)
 
 
 def assert_one_line_violation(error: ContractViolation, who: str) -> None:
@@ -153,8 +159,8 @@ def corruption_result(draw: st.DrawFn) -> Any:
                                   np.zeros((48, 32, 3), np.uint8), "image"]))
     values = draw(st.lists(st.one_of(st.floats(-100, 100), weird_number), min_size=6, max_size=6))
     keypoints = draw(st.sampled_from([
-        np.asarray(values, np.float32).reshape(3, 2), np.asarray(values, np.float64).reshape(3, 2),
-        np.asarray(values[:4], np.float32).reshape(2, 2), np.asarray(values, object).reshape(3, 2), None,
+        cast(values, np.float32).reshape(3, 2), cast(values, np.float64).reshape(3, 2),
+        cast(values[:4], np.float32).reshape(2, 2), cast(values, object).reshape(3, 2), None,
     ]))
     return (image, keypoints) if draw(st.integers(0, 9)) else (image, keypoints, None)
 
