@@ -4,6 +4,7 @@ import pandas as pd
 import pytest
 
 from benchbench.report.cells import to_markdown
+from benchbench.report.tab5 import tab5
 from benchbench.report.tables import load_records, main, make_table
 from benchbench.run.records import record_path, write_record
 from support.figures import assert_figure_files
@@ -168,3 +169,15 @@ def test_bins_figure_heads_the_rows_of_each_data_and_names_bars_by_the_rest(tmp_
     svg = (tmp_path / "report" / "bins_mean3.svg").read_text()
     assert "corruption.severity=1" in svg and "corruption.severity=5" in svg  # one heading per data
     assert "fog, 1, a" not in svg and "a, none" not in svg  # a bar is named by its detector alone
+
+
+def test_tab5_keeps_runs_on_other_data_in_rows_of_their_own(tmp_path):
+    for key, limit, fps in (("whole", None, 30.0), ("first64", 64, 40.0)):
+        write_record(record_path(tmp_path, key), {
+            "key": key, "status": "ok",
+            "axes": {"detector": "a", "tracker": "none", "corruption": "none", "backend": "pytorch"},
+            "config": {"limit": limit, "backend": {"name": "pytorch", "precision": "fp32"}},
+            "metrics": {"params": 10.0, "throughput_fps.b16": fps}})
+    table = tab5(load_records([tmp_path]))
+    assert "limit" in table.index.names and sorted(table["fps.throughput"]) == [30.0, 40.0]
+    assert table["n"].tolist() == [1, 1]  # never 35 ± 7 over two data

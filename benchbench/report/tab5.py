@@ -9,7 +9,8 @@ from __future__ import annotations
 import pandas as pd
 
 from benchbench.report.cells import MISSING
-from benchbench.report.grouping import RECORD, RECORDS, aggregate, honest_by, row_statuses, row_values
+from benchbench.report.blocks import is_data_key
+from benchbench.report.grouping import RECORD, RECORDS, aggregate, config_columns, honest_by, row_statuses, row_values
 
 FPS_METRICS: dict[str, str] = {
     "throughput": "throughput_fps.b16",
@@ -91,8 +92,11 @@ def tab5(frame: pd.DataFrame, fps: str = "throughput", include_all: bool = False
         raise ValueError(f"no ok records among {len(frame)} (use --all to show failed and unavailable runs)")
     speed = f"fps.{fps}"
     data = data.assign(**backend_and_precision(data), **{speed: fps_values(data, fps)})
-    # backend options are in the precision label; these others change a network's size or speed
+    # backend options are in the precision label; these others change a network's size or speed, and the
+    # data and the tracker (a run's end-to-end rate depends on them) keep other runs in rows of their own
     options = [c for c in data.columns if c.startswith(("cfg.detector.", "cfg.speed.")) or c == "cfg.batch_size"]
+    options += [c for c in ("dataset", "corruption", "tracker", *config_columns(data))
+                if c in data.columns and (is_data_key(c) or c == "tracker")]
     keys = honest_by(data, ["detector", "backend", "precision"], options)
     data = data.assign(**{m: float("nan") for m in SIZE_METRICS if m not in data.columns})
     table = aggregate(data, keys, [*SIZE_METRICS, speed])
