@@ -476,4 +476,6 @@ def test_onnxruntime_int8_of_the_image_path_is_calibrated_on_crops(labelme_root:
     assert "QuantizeLinear" in ops and "Cast" in ops
     crops = sketches(3, seed=43)
     error = np.abs(int8(crops) - backend("onnxruntime").prepare_images(detector)(crops))
-    assert 0 < error.max() and error.mean() < 5.0, error
+    # random weights give comparable heatmap peaks, of which rounding may pick another for a point or two
+    # (the shipped network's int8 points are held within 1 px above)
+    assert 0 < error.max() and np.median(error) < 1.0, error

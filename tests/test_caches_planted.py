@@ -1,5 +1,5 @@
 """Caches are trusted only as far as their own records of what they hold: an ONNX model of other weights put
-under a network's export name is exported again, and a file planted in a generated folder is never read."""
+under a network's export name is exported again, one under an int8 model's name quantised again, and a file planted in a generated folder is never read."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import shutil
 from pathlib import Path
 
 import numpy as np
+import onnx
 import pytest
 
 from benchbench.core.config import build_plugin
@@ -34,6 +35,18 @@ def test_an_export_of_other_weights_under_a_networks_name_is_exported_again() ->
     reference = build_plugin("backend", {"name": "pytorch"}).prepare(detector)(inputs)
     assert np.abs(ort.prepare(detector)(inputs) - reference).max() < 1e-3
     assert np.abs(ort.prepare(other)(other.preprocess(images)) - reference).max() > 1e-2  # the planted model differed
+
+
+def test_a_model_planted_under_an_int8_name_is_quantised_again(labelme_root: Path) -> None:
+    detector = tiny_detector(seed=2)
+    calibration = {"dataset": {"name": "labelme", "root": str(labelme_root), "split": "train"}, "images": 2}
+    int8 = build_plugin("backend", {"name": "onnxruntime", "precision": "int8", "int8": {"calibration": calibration}})
+    target = int8.prepare(detector).model
+    fp32 = build_plugin("backend", {"name": "onnxruntime"}).prepare(detector).model
+    shutil.copyfile(fp32, target)  # a valid model under the int8 name, as anyone who can write the cache can put it
+    assert "QuantizeLinear" not in {node.op_type for node in onnx.load(str(target)).graph.node}
+    assert int8.prepare(detector).model == target
+    assert "QuantizeLinear" in {node.op_type for node in onnx.load(str(target)).graph.node}
 
 
 def fill(folder: Path) -> dict:

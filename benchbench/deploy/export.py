@@ -62,8 +62,9 @@ HASH_KEY = "benchbench.network_hash"
 """Metadata key of an exported model holding network_hash() of the network it was exported from."""
 
 
-def usable_onnx(path: Path, expected_hash: str | None = None) -> bool:
-    """Whether a cached file exists, is a well-formed ONNX model and (where given) was exported from `expected_hash`."""
+def usable_onnx(path: Path, expected_hash: str | None = None, key: str = HASH_KEY) -> bool:
+    """Whether a cached file exists, is a well-formed ONNX model and (where given) holds `expected_hash` under the
+    metadata `key` (the network it was exported from, by default)."""
     import onnx
 
     if not path.is_file():
@@ -74,7 +75,7 @@ def usable_onnx(path: Path, expected_hash: str | None = None) -> bool:
     except Exception:  # onnx raises decode, checker and validation errors of several types
         return False
     # the file name holds a prefix of the hash only, and anyone who can write the cache can name a file so
-    return expected_hash is None or metadata.get(HASH_KEY) == expected_hash
+    return expected_hash is None or metadata.get(key) == expected_hash
 
 
 def export_onnx(network: nn.Module, input_size: tuple[int, int] = (256, 256), opset: int = DEFAULT_OPSET,

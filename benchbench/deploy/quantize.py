@@ -173,19 +173,31 @@ def light_layers(model: Path, ops: tuple[str, ...], min_share: float) -> list[st
     return [name for name, count in macs.items() if count < min_share * total]
 
 
-def quantized_path(model: Path, settings: QuantSettings, calibration: CalibrationData) -> Path:
-    """Where the int8 model of one fp32 model, settings and calibration data is cached."""
+INT8_KEY = "benchbench.int8_key"
+"""Metadata key of an int8 model holding int8_key() of the fp32 model, settings and calibration it was made from."""
+
+
+def int8_key(model: Path, settings: QuantSettings, calibration: CalibrationData) -> str:
+    """Hex sha256 of what makes an int8 model: the fp32 file, the quantisation settings and the calibration data."""
     blob = json.dumps({"model": file_sha256(model), "settings": asdict(settings), "calibration": calibration.key},
                       sort_keys=True)
-    digest = hashlib.sha256(blob.encode()).hexdigest()[:16]
-    return model.with_name(f"{model.stem}-int8-{settings.format}-{digest}.onnx")
+    return hashlib.sha256(blob.encode()).hexdigest()
+
+
+def quantized_path(model: Path, settings: QuantSettings, calibration: CalibrationData) -> Path:
+    """Where the int8 model of one fp32 model, settings and calibration data is cached."""
+    return model.with_name(f"{model.stem}-int8-{settings.format}-{int8_key(model, settings, calibration)[:16]}.onnx")
 
 
 def quantize_int8(model: Path, settings: QuantSettings, calibration: CalibrationData) -> Path:
     """The statically quantised int8 model of an fp32 ONNX model, calibrated once and cached."""
+    import onnx
+
     settings.check()
     target = quantized_path(model, settings, calibration)
-    if usable_onnx(target):
+    key = int8_key(model, settings, calibration)
+    # the name holds a prefix of the key only: a file planted under it, or left by other code, is made again
+    if usable_onnx(target, key, INT8_KEY):
         return target
     from onnxruntime.quantization import CalibrationMethod, QuantFormat, QuantType, quantize_static
     from onnxruntime.quantization.shape_inference import quant_pre_process
@@ -216,4 +228,7 @@ def quantize_int8(model: Path, settings: QuantSettings, calibration: Calibration
                                   *light_layers(prepared, settings.ops, settings.min_macs_share)],
                 extra_options=extra,
             )
+        quantised = onnx.load(str(tmp))
+        onnx.helper.set_model_props(quantised, {INT8_KEY: key})
+        onnx.save(quantised, str(tmp))
     return target
