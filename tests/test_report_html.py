@@ -182,6 +182,7 @@ def test_a_row_of_several_seeds_links_each_of_its_records(tmp_path: Path) -> Non
     assert main([str(tmp_path), "--html", "--no-figures"]) == 0
     page = Page((tmp_path / "report" / "table.html").read_text())
     assert len(page.rows) == 1 and page.column("n")[0]["text"] == "2"
+    assert page.column("corruption, detector, tracker")[0]["text"] == "none, a, none"  # the one row's keys
     assert page.row_links == [["../records/seed0.json", "../records/seed1.json"]]
 
 

@@ -219,8 +219,10 @@ def table_html(table: pd.DataFrame, records: Sequence[Sequence[str]], page_dir: 
     sections = []
     for n, rows in enumerate(blocks.values()):
         within = [k for k in varying if len({cells.index[r][k] for r in rows}) > 1]
-        # a single row is still named by what tells rows apart elsewhere (its detector), not by nothing
-        keys = within or [k for k in varying if not is_data_key(cells.index_names[k])][:1] or varying[:1]
+        # a single row is still named by what tells rows apart elsewhere (its detector), or, the one row of
+        # the page, by all its keys
+        keys = within or [k for k in varying if not is_data_key(cells.index_names[k])][:1] or varying[:1] \
+            or list(range(len(cells.index_names)))
         shared = [f"{cells.index_names[k]}={cells.index[rows[0]][k]}" for k in varying
                   if k not in keys and cells.index[rows[0]][k] != MISSING]  # an option the data lacks says nothing
         heading = ", ".join(shared) or "all rows"
