@@ -54,10 +54,13 @@ def test_detectors_without_weights_are_reported_by_their_reference_records(
 
 
 def test_a_record_from_before_an_option_existed_matches_its_default_only() -> None:
-    """The reference records hold no dataset.wheel_point: they ran on the flange tip, not on the inner face."""
+    """Most reference records hold no dataset.wheel_point: they ran on the flange tip, not on the inner face."""
     reference = load_records([reference_dir()])
     stills = reference[(reference["dataset"] == "synthetic_stills") & (reference["status"] == "ok")]
-    assert "cfg.dataset.wheel_point" not in stills.columns or stills["cfg.dataset.wheel_point"].isna().all()
+    written = stills["cfg.dataset.wheel_point"] if "cfg.dataset.wheel_point" in stills.columns \
+        else pd.Series(None, index=stills.index, dtype=object)
+    assert written.isna().any() and set(written.dropna()) <= {"flange_tip"}
+    stills = stills[written.isna()]  # the records written before the option existed
     run = stills.iloc[0].copy()
     assert same_data(run, stills).iloc[0]
     run["cfg.dataset.wheel_point"] = "flange_tip"
