@@ -53,7 +53,7 @@ def test_example_plugins_run_end_to_end(plugin_python, labelme_root, tmp_path):
     assert record["metrics"]["err_px_mean.mean3"] == pytest.approx(0.0)
     assert record["metrics"]["n_frames"] == 6
     assert record["metrics"]["latency_ms.p50"] > 0
-    frames = pd.read_csv(record["artifacts"]["predictions"])
+    frames = pd.read_csv(out / record["artifacts"]["predictions"])
     assert set(frames["verdict"]) == {"accepted"}
     assert "bin_0_1.mean3" in result.stdout  # the summary table
 
@@ -66,7 +66,7 @@ def test_plugin_option_overrides_reach_the_plugin(plugin_python, labelme_root, t
     assert record["config"]["tracker"]["shift_x"] == 3
     # every point now 3 px off: all in the 1-5 px bin, and the tracker's verdicts are recorded
     assert record["metrics"]["bin_1_5.mean3"] == 1.0
-    frames = pd.read_csv(record["artifacts"]["predictions"])
+    frames = pd.read_csv(out / record["artifacts"]["predictions"])
     assert set(frames["verdict"]) == {"corrected"}
     assert (frames["pred_P_w_x"] - frames["raw_P_w_x"]).round(6).eq(3).all()
 

@@ -33,7 +33,7 @@ def test_sequence_run_crops_tracks_and_scores(tmp_path):
                      "pipeline_ms.infer", "n_frames@Italy_switch"):
             assert np.isfinite(metrics[name]), name
         assert metrics["roi_hit_rate"] == 1.0  # ground-truth RoI: every point inside its box
-        frames = pd.read_csv(record["artifacts"]["predictions"])
+        frames = pd.read_csv(out / record["artifacts"]["predictions"])
         assert (frames["sequence"] == "Italy_switch").all() and frames["frame"].tolist() == list(range(16))
         # one RoI box for the whole sequence (calibrated on its first frame), 256×256 inside 1920×1080
         assert frames[["roi_x", "roi_y", "roi_w", "roi_h"]].drop_duplicates().shape[0] == 1
@@ -41,5 +41,5 @@ def test_sequence_run_crops_tracks_and_scores(tmp_path):
         full = frame_points(frames, "pred", full_frame=True)
         assert np.allclose(full, frames[[c for c in frames.columns if c.startswith("pred_full_")]].to_numpy().reshape(-1, 3, 2))
         assert set(frames["verdict"]) <= {"accepted", "corrected", "inherited"}
-        video = Path(record["artifacts"]["run_dir"]) / "videos" / "Italy_switch.mp4"
+        video = out / record["artifacts"]["run_dir"] / "videos" / "Italy_switch.mp4"
         assert video.stat().st_size > 1000

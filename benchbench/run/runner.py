@@ -101,7 +101,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict[str, Any]:
         "axes": {axis: config[axis]["name"] for axis in PIPELINE_AXES},
         "config": config,
         "started": started.isoformat(),
-        "artifacts": {"run_dir": str(run_dir)},
+        "artifacts": {"run_dir": artifact_path(run_dir, cfg.output.dir)},
         "metrics": {},
     }
     fingerprints: dict[str, str] = {}
@@ -124,7 +124,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict[str, Any]:
             record["metrics"], record["timings"], frames = evaluate(stages, cfg, run_dir)
             predictions = run_dir / "predictions.csv"
             frames.to_csv(predictions, index=False)
-            record["artifacts"]["predictions"] = str(predictions)
+            record["artifacts"]["predictions"] = artifact_path(predictions, cfg.output.dir)
             record["status"] = "ok"
         except KeyBusy as exc:
             return {**record, "status": "skipped", "skipped": True, "skip_reason": str(exc)}
@@ -143,6 +143,15 @@ def run(cfg: DictConfig, run_dir: Path) -> dict[str, Any]:
         record["finished"] = datetime.now(timezone.utc).isoformat()
         keep_record(cfg.output.dir, record)
     return record
+
+
+def artifact_path(path: Path, output_dir: str) -> str:
+    """How a record names a file of its run: relative to the results folder (output.dir) that holds both, so a
+    results folder moved or committed keeps its links and names no machine's folders; else as given."""
+    try:
+        return Path(path).resolve().relative_to(Path(output_dir).resolve()).as_posix()
+    except ValueError:  # a run folder outside output.dir (hydra.run.dir set elsewhere)
+        return str(path)
 
 
 def keep_record(output_dir: str, record: dict[str, Any]) -> None:
