@@ -16,7 +16,7 @@ from typing import Any
 
 import torch
 from torch import nn
-from benchbench.core.paths import atomic_path, file_sha256
+from benchbench.core.paths import atomic_path, cache_dir, file_sha256
 from benchbench.nn.safe_load import load_weights_only
 
 FORMAT_VERSION = 1
@@ -136,13 +136,28 @@ def load_into(network: nn.Module, path: str | Path, input_shape: tuple[int, int,
     return meta
 
 
+def portable(value: Any, prefixes: dict[str, str]) -> Any:
+    """`value` (JSON-like) with the folders `prefixes` names (absolute paths) in its strings replaced by their
+    placeholders, longest first."""
+    if isinstance(value, dict):
+        return {k: portable(v, prefixes) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return type(value)(portable(v, prefixes) for v in value)
+    if isinstance(value, str):
+        for prefix in sorted(prefixes, key=len, reverse=True):
+            value = prefixes[prefix] if value == prefix else value.replace(prefix + "/", prefixes[prefix] + "/")
+    return value
+
+
 def export_weights(source: str | Path, target: str | Path, half: bool = True) -> Path:
-    """Copy a checkpoint's weights and metadata (no optimiser state) to `target`, fp16 if `half`."""
+    """Copy a checkpoint's weights and metadata (no optimiser state) to `target`, fp16 if `half`; the folders of the
+    training machine in its metadata (the cache, the home folder) become <cache> and ~, so shipped weights name
+    none of them."""
     payload = read_checkpoint(source)
     weights = {
         k: (v.to(torch.float16) if half and v.is_floating_point() else v) for k, v in payload["state_dict"].items()
     }
-    meta = dict(payload["meta"])
+    meta = portable(dict(payload["meta"]), {str(cache_dir().resolve()): "<cache>", str(Path.home()): "~"})
     meta["storage_dtype"] = "float16" if half else meta.get("storage_dtype", "float32")
     out = Path(target)
     _atomic_torch_save({"meta": meta, "state_dict": weights}, out)
