@@ -51,7 +51,7 @@ class FrameFlowTracker(Tracker):
     class Config(PluginConfig, PlausibilityConfig):
         """The rules' gates (PlausibilityConfig), the bands, the registration and the filter's noises."""
 
-        detector_sigma_mm: float = 8.0
+        detector_sigma_mm: float = 4.0
         """Standard deviation of a detected x: how far the detector is trusted for the level."""
         shift_sigma_px: float = 0.05
         """Standard deviation of one frame's registered shift increment."""
@@ -59,8 +59,9 @@ class FrameFlowTracker(Tracker):
         """Per-frame motion uncertainty of a band that could not be registered."""
         corrected_noise_factor: float = 100.0
         """Measurement variance × this for a detection the rule engine corrects (between TH1 and TH0)."""
-        min_score: float = 0.4
-        """Lowest normalised correlation at which a band counts as registered."""
+        min_score: float = 0.8
+        """Lowest normalised correlation at which a band counts as registered. Lower floors let weeds passing over
+        a band through, whose false shifts add up from key to key."""
         search_px: int = 4
         """Largest x-shift searched from the key frame, px."""
         blur_sigma_px: float = 1.0
