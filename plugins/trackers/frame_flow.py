@@ -5,9 +5,9 @@ registered in x at sub-pixel precision (plugins/trackers/registration.py): the f
 above P_w, and the rail head from P_r1 to P_r2 in a few rows about their row (one band for both
 edges: the gauge-side edge alone is too faint in shadow to match), which stay in view while the
 background runs past. Each band is matched against a key frame, not the frame before, so that
-the errors of the shifts do not add up into a drift while the key holds; a band whose match falls below
-`min_score` (occlusion, blur) or runs out of its search range takes the current frame as its new
-key.
+the errors of the shifts do not add up into a drift while the key holds; a band whose match
+falls below `min_score` (occlusion, blur) or runs out of its search range takes the current
+frame as its new key.
 
 The three x's are fused by Kalman filters whose prediction is the measured shift (the wheel's
 for x_w, the rail's for x_r1 and x_r2) and whose measurement is the detection: the detector
