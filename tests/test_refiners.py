@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from benchbench.core.config import build_plugin
-from benchbench.core.contracts import Refiner, Sample, SampleMeta
+from benchbench.core.contracts import Refiner
 from benchbench.core.registry import AXES, find_plugins, get_plugin_class
 from benchbench.nn.checkpoints import CheckpointMeta, read_checkpoint, save_checkpoint
 from benchbench.nn.refiner import PatchRefinerNet
@@ -57,14 +57,16 @@ def test_the_default_run_has_no_refiner_figures(labelme_root: Path, tmp_path: Pa
 
 @pytest.mark.skipif(not SHIPPED.is_file(), reason="no shipped patch refiner weights")
 def test_the_shipped_refiner_is_counted_keyed_and_keeps_nan_points(labelme_root: Path, tmp_path: Path) -> None:
-    overrides = ["dataset=labelme", f"dataset.root={labelme_root}", "detector=lightpointnet", "tracker=none"]
+    overrides = ["dataset=labelme", f"dataset.root={labelme_root}", "detector=template_line", "tracker=none"]
     plain = run_once(tmp_path / "plain", *overrides)
     refined = run_once(tmp_path / "refined", *overrides, "refiner=patch")
     assert plain["status"] == refined["status"] == "ok", refined.get("error")
     refiner = build_plugin("refiner", {"name": "patch"})
     own = refiner.complexity()
     assert refined["metrics"]["refiner.params"] == own["params"] > 0
-    assert refined["metrics"]["macs"] == pytest.approx(plain["metrics"]["macs"] + own["macs"])
+    # template_line counts no MACs of its own: the run's are the refiner's
+    assert "macs" not in plain["metrics"]
+    assert refined["metrics"]["macs"] == own["macs"] > 0
     assert refined["fingerprints"]["refiner"] == refiner.fingerprint() != ""
     assert refined["key"] != plain["key"]
     points = np.array([[[100.0, 160.0], [np.nan, np.nan], [180.0, 160.0]]], np.float32)
@@ -79,6 +81,7 @@ def train_on_drawn_edges(root: Path, out: Path, *extra: str) -> int:
                        "batch=4", "lr=0.01", "milestones=[]", "threads=1", f"run_dir={out}", *extra])
 
 
+@pytest.mark.slow
 def test_the_training_command_runs_a_step_and_resumes(labelme_root: Path, tmp_path: Path) -> None:
     assert train_on_drawn_edges(labelme_root, tmp_path, "max_steps=1") == 0
     first = read_checkpoint(tmp_path / "last.pt")["train_state"]
