@@ -362,7 +362,7 @@ def test_onnxruntime_instances_share_a_batch_and_give_the_points_of_one_session(
 
 
 def test_unknown_precision_is_refused_with_the_choices() -> None:
-    with pytest.raises(ValueError, match="fp32, int8"):
+    with pytest.raises(ValueError, match="backend.precision='fp16': expected one of 'fp32', 'int8'"):
         backend("onnxruntime", precision="fp16").prepare(tiny_detector())
     with pytest.raises(ValueError, match="fp16, int8"):
         backend("tensorrt", precision="fp32").prepare(tiny_detector())
