@@ -81,7 +81,6 @@ def train_on_drawn_edges(root: Path, out: Path, *extra: str) -> int:
                        "batch=4", "lr=0.01", "milestones=[]", "threads=1", f"run_dir={out}", *extra])
 
 
-@pytest.mark.slow
 def test_the_training_command_runs_a_step_and_resumes(labelme_root: Path, tmp_path: Path) -> None:
     assert train_on_drawn_edges(labelme_root, tmp_path, "max_steps=1") == 0
     first = read_checkpoint(tmp_path / "last.pt")["train_state"]
