@@ -13,13 +13,24 @@ from support.venvs import EXAMPLE_PLUGIN, make_venv
 BENCHMARKS = Path(__file__).parent / "benchmarks"
 
 
+def benchmarks_named(config: pytest.Config) -> bool:
+    """Whether the command line names tests/benchmarks or a file in it."""
+    named = [Path(arg.split("::")[0]).resolve() for arg in config.args]
+    return any(path == BENCHMARKS or BENCHMARKS in path.parents for path in named)
+
+
 def pytest_ignore_collect(collection_path: Path, config: pytest.Config) -> bool | None:
     """tests/benchmarks is collected only where the command line names it (or a file in it): the speed
     measurements take minutes and assert ratios, not behaviour, so `python -m pytest` leaves them out."""
     if collection_path != BENCHMARKS:
         return None
-    named = [Path(arg.split("::")[0]).resolve() for arg in config.args]
-    return not any(path == BENCHMARKS or BENCHMARKS in path.parents for path in named)
+    return not benchmarks_named(config)
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """The speed benchmarks run in one process: workers side by side would time each other's load."""
+    if benchmarks_named(config) and getattr(config.option, "dist", "no") != "no":
+        config.option.dist, config.option.numprocesses = "no", 0
 
 
 @pytest.fixture(scope="session")

@@ -64,6 +64,7 @@ def test_a_joblib_sweep_on_two_workers_records_every_run(labelme_root: Path, tmp
     assert "ok=2" in result.stderr  # the launching process's bar saw both jobs
 
 
+@pytest.mark.slow
 def test_a_failed_run_under_joblib_exits_non_zero(labelme_root: Path, tmp_path: Path) -> None:
     out = tmp_path / "results"
     missing = tmp_path / "does_not_exist"

@@ -178,6 +178,7 @@ def test_the_shipped_weights_are_a_checkpoint_of_the_detectors_format() -> None:
     assert meta.config["anchors"] == [list(a) for a in DEFAULT_ANCHORS] and meta.storage_dtype == "float16"
 
 
+@pytest.mark.slow
 def test_a_run_folder_of_other_options_is_refused_and_kept(tmp_path, monkeypatch) -> None:
     import benchbench.train.roi as train_roi
 

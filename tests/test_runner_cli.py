@@ -131,6 +131,7 @@ def test_rerun_skips_ok_records_and_force_reruns(plugin_python, labelme_root, tm
     assert json.loads(path.read_text())["finished"] != first
 
 
+@pytest.mark.slow
 def test_report_tables_from_the_records(plugin_python, labelme_root, tmp_path):
     out = tmp_path / "results"
     args = [*EXAMPLE, *data_args(labelme_root, out), "-m", "tracker.shift_x=0,3"]

@@ -75,6 +75,7 @@ def test_budget_rate_drops_at_fractions_of_the_time() -> None:
         [1e-3, 1e-3, 1e-4, 1e-4, 1e-5, 1e-5])
 
 
+@pytest.mark.slow
 def test_a_time_budget_ends_training_before_its_epochs(tmp_path: Path) -> None:
     overrides = ["detector=lightpointnet", "profile=budget", "profile.max_minutes=0.05", "profile.batch_size=4",
                  "augment.entries=[]", f"out={tmp_path / 'run'}", "dataset.n_scenes=4",
@@ -146,6 +147,7 @@ def test_quick_training_on_synthetic_stills_lowers_validation_error_and_resumes(
 SHIPPED_LPN = get_plugin_class("detector", "lightpointnet").shipped_weights
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not SHIPPED_LPN.is_file(), reason="no shipped LightPointNet weights")
 def test_init_starts_from_a_checkpoint_and_refuses_another_network(tmp_path: Path) -> None:
     overrides = ["profile=quick", "profile.max_steps=2", "profile.batch_size=2", "profile.lr=0", "augment.entries=[]",
