@@ -184,9 +184,9 @@ def int8_key(model: Path, settings: QuantSettings, calibration: CalibrationData)
     return hashlib.sha256(blob.encode()).hexdigest()
 
 
-def quantized_path(model: Path, settings: QuantSettings, calibration: CalibrationData) -> Path:
-    """Where the int8 model of one fp32 model, settings and calibration data is cached."""
-    return model.with_name(f"{model.stem}-int8-{settings.format}-{int8_key(model, settings, calibration)[:16]}.onnx")
+def quantized_path(model: Path, settings: QuantSettings, key: str) -> Path:
+    """Where the int8 model of one fp32 model is cached, by its int8_key()."""
+    return model.with_name(f"{model.stem}-int8-{settings.format}-{key[:16]}.onnx")
 
 
 def quantize_int8(model: Path, settings: QuantSettings, calibration: CalibrationData) -> Path:
@@ -194,8 +194,8 @@ def quantize_int8(model: Path, settings: QuantSettings, calibration: Calibration
     import onnx
 
     settings.check()
-    target = quantized_path(model, settings, calibration)
     key = int8_key(model, settings, calibration)
+    target = quantized_path(model, settings, key)
     # the name holds a prefix of the key only: a file planted under it, or left by other code, is made again
     if usable_onnx(target, key, INT8_KEY):
         return target

@@ -36,6 +36,14 @@ def check_same_run(payload: dict[str, Any], out: Path, program: str, plugin: str
                          f"pass resume=false or another output folder")
 
 
+def check_same_options(payload: dict[str, Any], out: Path, program: str, options: dict[str, Any]) -> None:
+    """SystemExit naming the resume file where it was trained with other options than `options` (a schedule or
+    network that cannot continue another's)."""
+    if payload["meta"]["train"].get("options") != options:
+        raise SystemExit(f"{program}: {out / RESUME_FILE} was trained with other options; "
+                         f"pass resume=false or another run_dir=")
+
+
 def save_epoch(out: Path, network: nn.Module, meta: CheckpointMeta, best: list[str], **resume: Any) -> None:
     """Write the epoch's weights to each file named in `best` (it is the best so far there), then last.pt with `resume`."""
     for name in best:

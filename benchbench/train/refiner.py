@@ -31,7 +31,7 @@ from benchbench.metrics.bins import point_metrics
 from benchbench.nn.checkpoints import CheckpointMeta, export_weights
 from benchbench.nn.detector import to_input
 from benchbench.nn.refiner import PatchRefinerNet, trained_refiner_dir
-from benchbench.train.epochs import RESUME_FILE, check_same_run, read_resume, save_epoch
+from benchbench.train.epochs import RESUME_FILE, check_same_options, check_same_run, read_resume, save_epoch
 from benchbench.train.trainer import SELECTION_METRIC, Split, TrainProfile, budget_rate, load_split
 
 PROGRAM = "benchbench.train refiner"
@@ -182,9 +182,7 @@ def train(config: TrainRefinerConfig, command: str = "") -> Path:
     state: dict[str, Any] = {"epoch": 0, "step": 0, "spent": 0.0, "best": None, "history": []}
     if payload is not None:
         check_same_run(payload, run_dir, PROGRAM, config.refiner, fingerprint)
-        if payload["meta"]["train"].get("options") != options(config):
-            raise SystemExit(f"{PROGRAM}: {run_dir / RESUME_FILE} was trained with other options; "
-                             f"pass resume=false or another run_dir=")
+        check_same_options(payload, run_dir, PROGRAM, options(config))
         net.load_state_dict(payload["state_dict"])
         optimizer.load_state_dict(payload["optimizer"])
         state = payload["train_state"]

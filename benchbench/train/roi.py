@@ -31,7 +31,7 @@ from benchbench.core.paths import atomic_path, cache_dir
 from benchbench.metrics.roi import roi_hit_rate
 from benchbench.nn.checkpoints import CheckpointMeta, export_weights
 from benchbench.nn.cpu import training_bf16
-from benchbench.train.epochs import RESUME_FILE, check_same_run, read_resume, save_epoch
+from benchbench.train.epochs import check_same_options, check_same_run, read_resume, save_epoch
 from benchbench.nn.yolov3_tiny import DEFAULT_ANCHORS, INPUT_SIZE, YoloV3Tiny, resize_frame, yolo_loss
 
 @dataclass
@@ -190,10 +190,8 @@ def train(config: TrainRoiConfig) -> dict[str, Any]:
     state: dict[str, Any] = {"epoch": 0, "best": -1.0, "best_epoch": -1, "history": []}
     if payload is not None:
         check_same_run(payload, run_dir, program, config.roi, data_fingerprint)
-        if payload["meta"]["train"].get("options") != options(config):
-            # the one-cycle schedule is fixed by epochs and batch: another schedule cannot continue this one
-            raise SystemExit(f"{program}: {run_dir / RESUME_FILE} was trained with other options; "
-                             f"pass resume=false or another run_dir=")
+        # the one-cycle schedule is fixed by epochs and batch: another schedule cannot continue this one
+        check_same_options(payload, run_dir, program, options(config))
         model.load_state_dict(payload["state_dict"])
         optimizer.load_state_dict(payload["optimizer"])
         scheduler.load_state_dict(payload["scheduler"])

@@ -24,7 +24,7 @@ from torch import nn
 from tqdm import tqdm
 
 from benchbench.data.augment import AugmentConfig, Augmenter, PaperAugmentation
-from benchbench.nn.checkpoints import CheckpointMeta, load_into, read_checkpoint, save_checkpoint
+from benchbench.nn.checkpoints import CheckpointMeta, load_into, read_checkpoint
 from benchbench.nn.cpu import training_bf16
 from benchbench.train.epochs import RESUME_FILE, check_same_run, read_resume, save_epoch
 from benchbench.core.config import build_plugin, register_configs
@@ -454,8 +454,8 @@ def train(cfg: DictConfig, command: str = "") -> Path:
         def save_resume() -> None:
             # mid-epoch: the weights after the epoch's last finished step, resumed from the next batch
             last = state["history"][-1]["val"] if state["history"] else {}
-            save_checkpoint(out / RESUME_FILE, net, meta_for(state["epoch"], last), train_state=state, stage=stage.name,
-                            optimizer=optimizer.state_dict())
+            save_epoch(out, net, meta_for(state["epoch"], last), [], train_state=state, stage=stage.name,
+                       optimizer=optimizer.state_dict())
 
         saved_at = -float("inf")  # the first step of a run is saved at once: a run stopped early still resumes
         try:

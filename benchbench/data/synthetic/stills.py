@@ -152,19 +152,18 @@ def drop_whole_set_layout(root: Path) -> None:
                 path.unlink()
 
 
-def leading_scenes(scenes: Sequence[int], images_per_scene: Sequence[int], count: int) -> list[int]:
-    """The fewest first scenes whose images add up to `count` (all of them where they hold fewer)."""
+def first_scenes(whole: Path, scenes: list[int], images_per_scene: Sequence[int], first: int) -> tuple[list[int], Path]:
+    """The scenes to generate and their folder: all of a split into `whole`; or, for a run that reads only its first
+    `first` images (0: all) while `whole` is not cached, the fewest leading scenes that hold them, into
+    <whole>-first<scenes>/ (the same images)."""
+    if not first or manifest_problem(whole) is None:
+        return scenes, whole
     total = 0
-    for taken, images in enumerate(images_per_scene, start=1):
+    for taken, images in enumerate(images_per_scene[: len(scenes) - 1], start=1):
         total += images
-        if total >= count:
-            return list(scenes[:taken])
-    return list(scenes)
-
-
-def first_folder(whole: Path, scenes: int) -> Path:
-    """Where the first `scenes` scenes of a split are cached apart from the whole split (a run with limit=)."""
-    return whole.with_name(f"{whole.name}-first{scenes}")
+        if total >= first:
+            return scenes[:taken], whole.with_name(f"{whole.name}-first{taken}")
+    return scenes, whole
 
 
 def generate_stills(spec: StillsSpec, cache_dir: str | Path | None = None, workers: int = 0,
@@ -192,18 +191,13 @@ def stills_split(spec: StillsSpec, split: str, cache_dir: str | Path | None = No
     root = spec.folder(cache_dir, kind)
     drop_whole_set_layout(root)
     whole = root / split
-    scenes = split_scenes(spec, assignment, kind, split)
-    folder = whole
-    if first and manifest_problem(whole) is not None:
-        counts = [1 if kind == "full" else scene_crop_splits(spec, i, assignment).count(split) for i in scenes]
-        leading = leading_scenes(scenes, counts, first)
-        if len(leading) < len(scenes):
-            scenes, folder = leading, first_folder(whole, len(leading))
+    every = split_scenes(spec, assignment, kind, split)
+    counts = [1 if kind == "full" else scene_crop_splits(spec, i, assignment).count(split) for i in every]
+    scenes, folder = first_scenes(whole, every, counts, first)
 
     def fill(tmp: Path) -> dict[str, Any]:
         jobs = [(spec, i, tmp, assignment, kind, split) for i in scenes]
-        total = (sum(scene_crop_splits(spec, i, assignment).count(split) for i in scenes) if kind == "crop"
-                 else len(scenes))
+        total = sum(counts[: len(scenes)])
         bar = tqdm(total=total, desc=f"synthetic stills ({kind}, {split})", unit=kind, disable=not progress)
         # a scene is a fraction of a second of work: handed out one at a time, they keep every worker
         # busy to the end, even a few scenes on many cores

@@ -15,14 +15,14 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from benchbench.data.cache import cached_folder, manifest_problem, params_hash
+from benchbench.data.cache import cached_folder, params_hash
 from benchbench.data.labelme import write_sample
 from benchbench.data.synthetic.crops import crop_boxes
 from benchbench.data.synthetic.render import frame_keypoints, render
 from benchbench.data.synthetic.sampling import sample_scene
 from benchbench.data.synthetic.scene import build_scene
-from benchbench.data.synthetic.stills import (SPLITS, StillsSpec, crop_splits, first_folder, leading_scenes, scene_info,
-                                              scene_rng, scene_split)
+from benchbench.data.synthetic.stills import (SPLITS, StillsSpec, crop_splits, first_scenes, scene_info, scene_rng,
+                                              scene_split)
 from benchbench.data.workers import render_parallel
 from benchbench.core.keypoints import crop_offset
 
@@ -88,12 +88,8 @@ def generate_swing(spec: StillsSpec, split: str, shifts: int, cache_dir: str | P
     if split not in SPLITS:
         raise ValueError(f"unknown split {split!r}; swing sets exist for {', '.join(SPLITS)}")
     whole = swing_folder(spec, split, shifts, cache_dir)
-    scenes = split_scenes(spec, split)
-    folder = whole
-    if first and manifest_problem(whole) is not None:
-        leading = leading_scenes(scenes, [shifts] * len(scenes), first)
-        if len(leading) < len(scenes):
-            scenes, folder = leading, first_folder(whole, len(leading))
+    every = split_scenes(spec, split)
+    scenes, folder = first_scenes(whole, every, [shifts] * len(every), first)
 
     def fill(tmp: Path) -> dict[str, Any]:
         jobs = [(spec, i, shifts, tmp, split) for i in scenes]
