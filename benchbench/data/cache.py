@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import fcntl
-import hashlib
 import json
 import os
 import shutil
@@ -12,7 +11,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
-from benchbench.core.paths import file_sha256
+from benchbench.core.hashing import Digest, file_fingerprint
 
 META = "meta.json"
 """The generation parameters and counts of a generated folder of stills or swing sets."""
@@ -23,8 +22,7 @@ folder is complete when it has one, and trusted while every file it lists is unc
 
 def params_hash(params: dict[str, Any]) -> str:
     """Short stable hash of JSON-able generation parameters."""
-    text = json.dumps(params, sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+    return Digest(json.dumps(params, sort_keys=True, separators=(",", ":"))).key()
 
 
 def without_defaults(key: dict[str, Any], **defaults: Any) -> dict[str, Any]:
@@ -46,7 +44,7 @@ def write_manifest(folder: Path) -> None:
     entries = {}
     for path in held_files(folder):
         stat = path.stat()
-        entries[path.relative_to(folder).as_posix()] = [stat.st_size, stat.st_mtime_ns, file_sha256(path)]
+        entries[path.relative_to(folder).as_posix()] = [stat.st_size, stat.st_mtime_ns, file_fingerprint(path)]
     (folder / MANIFEST).write_text(json.dumps(entries, indent=0, sort_keys=True))
 
 
@@ -68,7 +66,7 @@ def manifest_problem(folder: Path) -> str | None:
         if stat.st_size != size:
             return f"{path} has {stat.st_size} bytes where its manifest says {size}"
         # a file of unchanged size and time is not hashed again, so checking costs milliseconds
-        if stat.st_mtime_ns != mtime and file_sha256(path) != digest:
+        if stat.st_mtime_ns != mtime and file_fingerprint(path) != digest:
             return f"{path} differs from its manifest"
     # readers take a folder's files by listing it: a file added after generation would be read as generated
     unlisted = [name for name in (p.relative_to(folder).as_posix() for p in held_files(folder)) if name not in entries]

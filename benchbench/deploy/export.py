@@ -8,7 +8,6 @@ A cached file that is not a well-formed ONNX model is rebuilt.
 
 from __future__ import annotations
 
-import hashlib
 import inspect
 import warnings
 from pathlib import Path
@@ -17,6 +16,7 @@ from typing import Mapping
 import torch
 from torch import nn
 
+from benchbench.core.hashing import KEY_CHARS, Digest
 from benchbench.core.paths import atomic_path, cache_dir
 from benchbench.deploy.image_input import ImageInput
 
@@ -38,23 +38,22 @@ def source_files(network: nn.Module) -> list[Path]:
 
 def network_hash(network: nn.Module) -> str:
     """Hex sha256 of a network's class, structure, the code of its modules, torch's version and every tensor."""
-    digest = hashlib.sha256()
     cls = type(network)
-    digest.update(f"{cls.__module__}.{cls.__qualname__}\n{network!r}\ntorch {torch.__version__}\n".encode())
+    digest = Digest(f"{cls.__module__}.{cls.__qualname__}\n{network!r}\ntorch {torch.__version__}\n")
     # the forward code (a decode, a rewrite) changes the exported graph without changing any weight
     for path in source_files(network):
-        digest.update(path.read_bytes())
+        digest.add_file(path)
     for name, tensor in network.state_dict().items():
         value = tensor.detach().cpu().contiguous()
-        digest.update(f"{name}:{value.dtype}:{tuple(value.shape)}\n".encode())
-        digest.update(value.reshape(-1).view(torch.uint8).numpy().tobytes())
-    return digest.hexdigest()
+        digest.add(f"{name}:{value.dtype}:{tuple(value.shape)}\n")
+        digest.add(value.reshape(-1).view(torch.uint8).numpy().tobytes())
+    return digest.hex()
 
 
 def onnx_path(network: nn.Module, input_size: tuple[int, int], opset: int = DEFAULT_OPSET) -> Path:
     """Where the export of this network (by weights hash), input size and opset is cached."""
     width, height = input_size
-    name = f"{type(network).__name__}-{network_hash(network)[:16]}-{width}x{height}-opset{opset}.onnx"
+    name = f"{type(network).__name__}-{network_hash(network)[:KEY_CHARS]}-{width}x{height}-opset{opset}.onnx"
     return cache_dir() / "onnx" / name
 
 

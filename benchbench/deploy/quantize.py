@@ -7,7 +7,6 @@ quantisation settings and the calibration data's fingerprint, so a sweep calibra
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import io
 import json
 from dataclasses import asdict, dataclass, field
@@ -17,8 +16,8 @@ from typing import Any, Callable, Iterator
 import cv2
 import numpy as np
 
-from benchbench.core.paths import file_sha256
 from benchbench.core.contracts import Dataset, LearnedDetector, Sample
+from benchbench.core.hashing import KEY_CHARS, Digest, file_fingerprint
 from benchbench.core.paths import atomic_path
 from benchbench.deploy.export import INPUT_NAME, usable_onnx
 
@@ -179,14 +178,13 @@ INT8_KEY = "benchbench.int8_key"
 
 def int8_key(model: Path, settings: QuantSettings, calibration: CalibrationData) -> str:
     """Hex sha256 of what makes an int8 model: the fp32 file, the quantisation settings and the calibration data."""
-    blob = json.dumps({"model": file_sha256(model), "settings": asdict(settings), "calibration": calibration.key},
-                      sort_keys=True)
-    return hashlib.sha256(blob.encode()).hexdigest()
+    return Digest(json.dumps({"model": file_fingerprint(model), "settings": asdict(settings),
+                              "calibration": calibration.key}, sort_keys=True)).hex()
 
 
 def quantized_path(model: Path, settings: QuantSettings, key: str) -> Path:
     """Where the int8 model of one fp32 model is cached, by its int8_key()."""
-    return model.with_name(f"{model.stem}-int8-{settings.format}-{key[:16]}.onnx")
+    return model.with_name(f"{model.stem}-int8-{settings.format}-{key[:KEY_CHARS]}.onnx")
 
 
 def quantize_int8(model: Path, settings: QuantSettings, calibration: CalibrationData) -> Path:

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass
 from typing import Iterator
 
 from benchbench.core.contracts import Dataset, PluginConfig, Sample
+from benchbench.core.hashing import Digest
 from benchbench.core.ranges import ConfigProblem, at_least, found, one_of
 from benchbench.data.sequence_layout import SequenceRecord, scan_sequences, sequence_samples
 
@@ -50,11 +50,10 @@ class LabelledSequences(Dataset):
 
     def fingerprint(self) -> str:
         """Hash of each sequence's meta, ground truth and frame files (names and sizes)."""
-        digest = hashlib.blake2b(digest_size=16)
+        digest = Digest()
         for record in self.records:
             for path in sorted(p for p in record.folder.rglob("*") if p.is_file()):
-                digest.update(str(path.relative_to(record.folder)).encode())
-                digest.update(str(path.stat().st_size).encode())
+                digest.add(str(path.relative_to(record.folder))).add(str(path.stat().st_size))
                 if path.suffix in (".json", ".csv"):
-                    digest.update(path.read_bytes())
-        return digest.hexdigest()
+                    digest.add_file(path)
+        return digest.hex()

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
 
 from benchbench.core.contracts import Dataset, PluginConfig, Sample, SampleMeta
+from benchbench.core.hashing import Digest
 from benchbench.core.ranges import ConfigProblem, found, positive
 from benchbench.data.labelme import ImageError, LabelMeRecord, layout_help, read_image, scan_split
 from benchbench.core.problems import BadInputError, Problem
@@ -68,9 +68,8 @@ class LabelMeStills(Dataset):
 
     def fingerprint(self) -> str:
         """Hash of the label contents and of the image names, sizes and contents."""
-        digest = hashlib.blake2b(digest_size=16)
+        digest = Digest()
         for record in self.records:
             for path in (record.label_path, record.image_path):
-                digest.update(path.name.encode())
-                digest.update(path.read_bytes())
-        return digest.hexdigest()
+                digest.add(path.name).add_file(path)
+        return digest.hex()

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import hashlib
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterator
 
 from benchbench.core.contracts import Dataset, PluginConfig, Sample, SampleMeta
+from benchbench.core.hashing import Digest
 from benchbench.core.problems import BadInputError, Problem, raise_if_any
 from benchbench.core.ranges import ConfigProblem, at_least, found
 from benchbench.data.values import box_problem, name_problem, positive_problem
@@ -105,4 +105,4 @@ class VideoFile(Dataset):
     def fingerprint(self) -> str:
         """Hash of the file's name, size and modification time."""
         stat = self.path.stat()
-        return hashlib.blake2b(f"{self.path.name}:{stat.st_size}:{stat.st_mtime_ns}".encode(), digest_size=16).hexdigest()
+        return Digest(f"{self.path.name}:{stat.st_size}:{stat.st_mtime_ns}").hex()
