@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from benchbench.data.synthetic.render import (
+from benchbench.data.synthetic.raster import (
     AA_SPREAD, OFF_CANVAS, SCALE, SHIFT, downsampled, fill_exact, fixed_polygons, shrink_polygons, supersampled,
     to_subpixels,
 )

@@ -16,7 +16,8 @@ from benchbench.core.config import build_plugin
 from benchbench.data.synthetic.geometry import WHEEL_POINTS, keypoints_3d, wheel_inner_face_x, wheel_point_offset
 from benchbench.data.synthetic.params import BACKGROUNDS
 from benchbench.data.synthetic.sampling import sample_scene
-from benchbench.data.synthetic.render import frame_keypoints, lateral_mm_per_px, render
+from benchbench.data.synthetic.projection import frame_keypoints, lateral_mm_per_px
+from benchbench.data.synthetic.render import render
 from benchbench.data.synthetic.scene import build_scene
 from benchbench.data.synthetic.stills import StillsSpec, crop_splits, generate_stills
 from benchbench.core.keypoints import displacement_mm

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from benchbench.data.synthetic.stills import StillsSpec, generate_stills
-from benchbench.data.synthetic.throughput import build_scenes, crop_jobs, render_all, render_pool
+from support.render_pool import build_scenes, crop_jobs, render_all, render_pool
 
 SEED, SCENES = 11, 8
 CROPS, FRAMES = 400, 60

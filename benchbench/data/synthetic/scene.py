@@ -96,20 +96,23 @@ class Scene:
         return self._blurred[taps]
 
 
+def grow_blades(rng: np.random.Generator, root: np.ndarray, count: int, spread_mm: float,
+                height_mm: tuple[float, float], lean: float) -> np.ndarray:
+    """(count, 4, 3) world points of grass blades rooted around `root`, each bent by `lean` of its height."""
+    roots = root + np.stack([rng.normal(0, spread_mm, count), np.zeros(count), rng.normal(0, spread_mm, count)], 1)
+    height = rng.uniform(*height_mm, count)
+    bend = rng.normal(0, lean, (count, 2)) * height[:, None]
+    t = np.linspace(0, 1, 4)
+    return roots[:, None, :] + np.stack([bend[:, 0:1] * t**2, height[:, None] * t, bend[:, 1:2] * t**2], axis=-1)
+
+
 def _tufts(rng: np.random.Generator, count: int, x_range: tuple[float, float], z_range: tuple[float, float],
            ground_y: float, height: tuple[float, float]) -> list[Tuft]:
     """Random grass tufts rooted on the ground within the given ranges."""
     tufts = []
     for _ in range(count):
         base = np.array([rng.uniform(*x_range), ground_y, rng.uniform(*z_range)])
-        blades = int(rng.integers(5, 14))
-        roots = base + np.stack([rng.normal(0, 20, blades), np.zeros(blades), rng.normal(0, 20, blades)], 1)
-        h = rng.uniform(*height, blades)
-        lean = rng.normal(0, 0.35, (blades, 2)) * h[:, None]
-        t = np.linspace(0, 1, 4)
-        pts = roots[:, None, :] + np.stack([
-            lean[:, 0:1] * t**2, h[:, None] * t, lean[:, 1:2] * t**2,
-        ], axis=-1)
+        pts = grow_blades(rng, base, int(rng.integers(5, 14)), 20.0, height, 0.35)
         green = rng.choice([(60, 110, 40), (85, 130, 50), (120, 125, 60), (140, 120, 70)])
         tufts.append(Tuft(pts, tuple(int(c) for c in green), float(rng.uniform(2.5, 6.0))))
     return tufts

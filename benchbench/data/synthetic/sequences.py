@@ -12,9 +12,10 @@ import numpy as np
 from benchbench.data.synthetic.crops import centred_box
 from benchbench.data.synthetic.geometry import DEFAULT_WHEEL_POINT, reference_section_z, wheel_inner_face_x, wheel_point_offset
 from benchbench.data.synthetic.params import SceneParams
-from benchbench.data.synthetic.render import frame_keypoints, lateral_mm_per_px, render
+from benchbench.data.synthetic.projection import frame_keypoints, lateral_mm_per_px
+from benchbench.data.synthetic.render import render
 from benchbench.data.synthetic.sampling import sample_scene
-from benchbench.data.synthetic.scene import Pose, Scene, Tuft, build_scene
+from benchbench.data.synthetic.scene import SLEEPER_TOP_Y, Pose, Scene, Tuft, build_scene, grow_blades
 from benchbench.data.synthetic.trajectory import (
     EXPOSURE_S, Interval, Motion, bounce, lateral_displacement, light_dip, smooth_noise, speed_profile,
 )
@@ -101,12 +102,8 @@ def _occluders(rng: np.random.Generator, track: np.ndarray, interval: Interval, 
     tufts = []
     for s in np.sort(rng.uniform(lo, hi, count)) + section_z - 90.0:
         blades = int(rng.integers(3, 8))
-        root = np.array([rng.uniform(-110.0, 15.0), -182.0, s])
-        roots = root + np.stack([rng.normal(0, 15, blades), np.zeros(blades), rng.normal(0, 15, blades)], 1)
-        height = rng.uniform(190.0, 330.0, blades)
-        lean = rng.normal(0, 0.25, (blades, 2)) * height[:, None]
-        t = np.linspace(0, 1, 4)
-        pts = roots[:, None, :] + np.stack([lean[:, 0:1] * t**2, height[:, None] * t, lean[:, 1:2] * t**2], -1)
+        root = np.array([rng.uniform(-110.0, 15.0), SLEEPER_TOP_Y, s])
+        pts = grow_blades(rng, root, blades, 15.0, (190.0, 330.0), 0.25)
         colour = tuple(int(c) for c in rng.choice([(60, 110, 40), (85, 130, 50), (110, 120, 55)]))
         tufts.append(Tuft(pts, colour, float(rng.uniform(2.0, 4.5))))
     return tufts

@@ -23,7 +23,8 @@ from benchbench.data.synthetic.crops import centred_box, crop_boxes
 from benchbench.data.synthetic.geometry import DEFAULT_WHEEL_POINT
 from benchbench.data.synthetic.params import BACKGROUNDS
 from benchbench.data.synthetic.sampling import sample_scene
-from benchbench.data.synthetic.render import frame_keypoints, lateral_mm_per_px, render
+from benchbench.data.synthetic.projection import frame_keypoints, lateral_mm_per_px
+from benchbench.data.synthetic.render import render
 from benchbench.data.synthetic.scene import Scene, build_scene
 from benchbench.data.workers import render_parallel
 from benchbench.core.keypoints import crop_offset

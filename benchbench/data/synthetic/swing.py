@@ -18,7 +18,8 @@ from tqdm import tqdm
 from benchbench.data.cache import cached_folder, params_hash
 from benchbench.data.labelme import write_sample
 from benchbench.data.synthetic.crops import crop_boxes
-from benchbench.data.synthetic.render import frame_keypoints, render
+from benchbench.data.synthetic.projection import frame_keypoints
+from benchbench.data.synthetic.render import render
 from benchbench.data.synthetic.sampling import sample_scene
 from benchbench.data.synthetic.scene import build_scene
 from benchbench.data.synthetic.stills import (SPLITS, StillsSpec, crop_splits, first_scenes, scene_info, scene_rng,

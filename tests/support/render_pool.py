@@ -1,4 +1,4 @@
-"""Rendering many windows of a few fixed scenes on all cores: what the speed benchmark measures."""
+"""Rendering many windows of a few fixed scenes on all cores: what the renderer's speed benchmark measures."""
 
 from __future__ import annotations
 
@@ -8,7 +8,9 @@ from typing import Iterator
 
 import numpy as np
 
-from benchbench.data.synthetic.render import Window, frame_keypoints, render
+from benchbench.data.synthetic.projection import frame_keypoints
+from benchbench.data.synthetic.raster import Window
+from benchbench.data.synthetic.render import render
 from benchbench.data.synthetic.sampling import sample_scene
 from benchbench.data.synthetic.scene import Scene, build_scene
 from benchbench.data.workers import single_threaded, worker_count
