@@ -8,6 +8,7 @@ from pathlib import Path
 
 from itertools import islice
 
+from benchbench.core.camera import FPS
 from benchbench.core.config import build_plugin
 from benchbench.core.paths import cache_dir
 from benchbench.data.pictures import contact_sheet, write_clip, write_sheet
@@ -55,7 +56,7 @@ def _clip(args: argparse.Namespace) -> int:
         "cache_dir": str(args.cache_dir or ""), "format": "video",
     })
     out = args.out or cache_dir(args.cache_dir) / "pictures" / f"{args.sequence}_{args.kind}.mp4"
-    count = write_clip(Path(out), dataset, fps=30.0, scale=2.0 if args.kind == "crop" else 0.5)
+    count = write_clip(Path(out), dataset, fps=FPS, scale=2.0 if args.kind == "crop" else 0.5)
     print(f"{out} ({count} frames)")
     return 0
 

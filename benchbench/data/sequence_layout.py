@@ -17,6 +17,7 @@ from typing import Any, Iterator
 
 import numpy as np
 
+from benchbench.core.camera import FPS
 from benchbench.core.contracts import Sample, SampleMeta
 from benchbench.data.labelme import ImageError, read_image, write_image
 from benchbench.core.problems import Problem, raise_if_any
@@ -188,7 +189,7 @@ def _read_gt(path: Path, fps: float, problems: list[Problem]) -> tuple[np.ndarra
 def read_sequence(folder: Path, problems: list[Problem]) -> SequenceRecord | None:
     """Check one sequence folder; every problem found is appended; None if it is unusable."""
     meta = _read_meta(folder, problems)
-    gt = _read_gt(folder / GT, float(meta["fps"]) if meta else 30.0, problems)
+    gt = _read_gt(folder / GT, float(meta["fps"]) if meta else FPS, problems)
     video = next((folder / n for n in VIDEO_NAMES if (folder / n).is_file()), None)
     frame_files: list[Path] | None = None
     count: int | None = None

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
 
+from benchbench.core.camera import MM_PER_PX
 from benchbench.core.contracts import Dataset, PluginConfig, Sample, SampleMeta
 from benchbench.core.hashing import Digest
 from benchbench.core.ranges import ConfigProblem, found, positive
@@ -22,8 +23,8 @@ class LabelMeStills(Dataset):
         """Folder holding images/ and labels/."""
         split: str = "test"
         """train, val or test (any folder name before the suffix)."""
-        mm_per_px: float = 0.78
-        """Scale where a label does not carry its own (the paper: 0.78 mm/px)."""
+        mm_per_px: float = MM_PER_PX
+        """Scale where a label does not carry its own (the paper's)."""
         suffix: str = "256"
         """Folder suffix after the split name: '256' for RoI crops, 'full' for generated full frames."""
 

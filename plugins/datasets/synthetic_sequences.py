@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Iterator
 
+from benchbench.core.camera import FPS
 from benchbench.core.contracts import Dataset, PluginConfig, Sample
 from benchbench.data.sequence_layout import scan_sequences, sequence_samples
 from benchbench.data.synthetic.sequence_gen import generate_sequence, sequences_root
@@ -28,7 +29,7 @@ class SyntheticSequences(Dataset):
         """Render and read only the first N frames of each sequence (0: all)."""
         kind: str = "full"
         """full: 1920×1080 frames with meta.roi_box; crop: the 256×256 RoI, keypoints in crop pixels."""
-        fps: float = 30.0
+        fps: float = FPS
         seed: int = 0
         mm_per_px_min: float = 0.6
         mm_per_px_max: float = 1.0

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterator
 
+from benchbench.core.camera import FPS, MM_PER_PX
 from benchbench.core.contracts import Dataset, PluginConfig, Sample, SampleMeta
 from benchbench.core.hashing import Digest
 from benchbench.core.problems import BadInputError, Problem, raise_if_any
@@ -24,7 +25,7 @@ class VideoFile(Dataset):
         """The video file (anything OpenCV's FFmpeg reads: mp4, avi, mkv, ...)."""
         meta: str = ""
         """Optional JSON beside it with mm_per_px, roi_box [x, y, w, h], fps (override the fields below)."""
-        mm_per_px: float = 0.78
+        mm_per_px: float = MM_PER_PX
         roi_box: list[int] = field(default_factory=list)
         """[x, y, w, h] of the RoI in the frame; empty: unknown (a RoI locator must find it)."""
         fps: float = 0.0
@@ -71,8 +72,8 @@ class VideoFile(Dataset):
         self.path = path
         self.mm_per_px = float(settings["mm_per_px"])
         self.roi_box = tuple(int(v) for v in roi) if roi else None
-        # a header without a usable frame rate (0, NaN) falls back to 30 fps
-        self.fps = float(settings["fps"]) or (info.fps if positive_problem(info.fps, "fps") is None else 30.0)
+        # a header without a usable frame rate (0, NaN) falls back to the paper's camera's
+        self.fps = float(settings["fps"]) or (info.fps if positive_problem(info.fps, "fps") is None else FPS)
         self.name = config.sequence or path.stem
 
     @staticmethod

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from benchbench.core.camera import FPS
 from benchbench.data.synthetic.crops import centred_box
 from benchbench.data.synthetic.geometry import DEFAULT_WHEEL_POINT, reference_section_z, wheel_inner_face_x, wheel_point_offset
 from benchbench.data.synthetic.params import SceneParams
@@ -68,7 +69,7 @@ class SequencesSpec:
     """Frames = paper's frame count × this (1.0: the paper's lengths)."""
     frames_limit: int = 0
     """Keep only the first N frames of each sequence (0: all), for quick looks and tests."""
-    fps: float = 30.0
+    fps: float = FPS
     seed: int = 0
     mm_per_px_min: float = 0.6
     mm_per_px_max: float = 1.0
