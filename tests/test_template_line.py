@@ -9,6 +9,7 @@ from support.drawn_rois import sequence, stills
 from benchbench.core.config import build_plugin
 from benchbench.core.contracts import Sample, SampleMeta
 from benchbench.metrics.bins import x_errors
+from benchbench_plugins.detectors.frame_track import FrameTrack
 from benchbench_plugins.detectors.template_line import TemplateLineDetector
 
 
@@ -42,9 +43,26 @@ def test_a_sequence_is_followed_from_its_first_frame(fitted: TemplateLineDetecto
     pred = fitted.predict(np.stack([s.image for s in frames]))
     errors = x_errors(pred, np.stack([s.keypoints for s in frames]))
     assert np.mean(errors < 1.5) >= 0.9, errors
+    # the sequence's track holds its first frame's points and follows the last frame's
+    assert fitted.track is not None
+    np.testing.assert_allclose(fitted.track.previous, pred[-1])
     # A still afterwards is not searched near the sequence's points.
     fitted.begin_sequence(stills(1, seed=5))
-    assert fitted.sequence is None
+    assert fitted.sequence is None and fitted.track is None
+
+
+def test_a_track_looks_near_the_last_places_within_its_drift_of_the_first() -> None:
+    first = np.array([[100.0, 80.0], [90.0, 150.0], [160.0, 150.0]])
+    track = FrameTrack(first.copy(), first.copy(), max_drift_px=10)
+    bias = np.zeros((3, 2))
+    moved = first + [[4.0, -2.0], [30.0, 0.0], [0.0, 0.0]]
+    moved[2] = np.nan  # P_r2 lost on this frame
+    track.follow(moved)
+    np.testing.assert_allclose(track.expected(0, bias), [104.0, 78.0])
+    np.testing.assert_allclose(track.expected(1, bias), [100.0, 150.0])  # 30 px away, held at 10 from the first
+    np.testing.assert_allclose(track.expected(2, bias), first[2])  # a lost point keeps its last place
+    np.testing.assert_allclose(track.expected(0, np.full((3, 2), 1.0)), [105.0, 79.0])
+    assert FrameTrack(np.full((3, 2), np.nan), first, 10).expected(0, bias) is None
 
 
 def test_tracking_ignores_a_second_rail_outside_its_window(fitted: TemplateLineDetector) -> None:

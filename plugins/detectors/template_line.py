@@ -32,9 +32,10 @@ import cv2
 import numpy as np
 
 from benchbench.core.contracts import Detector, PluginConfig, Sample
-from benchbench.core.keypoints import CROP_SIZE
+from benchbench.core.keypoints import CROP_SIZE, crop_offset
 from benchbench.core.ranges import ConfigProblem, at_least, between, found, positive_range
-from benchbench_plugins.roi.boxes import centred_box, frame_wh, keypoint_centre
+from benchbench_plugins.detectors.frame_track import FrameTrack
+from benchbench_plugins.roi.ground_truth import GroundTruthRoI
 
 
 def to_gray(image: np.ndarray) -> np.ndarray:
@@ -55,16 +56,12 @@ def parabola_peak(left: float, centre: float, right: float) -> float:
 
 
 def as_crop(sample: Sample, size: int) -> Sample:
-    """A labelled sample as the size×size RoI crop the detector sees (full frames are cropped by meta.roi_box)."""
-    height, width = sample.image.shape[:2]
-    if (width, height) == (size, size) or sample.keypoints is None:
+    """A labelled sample as the size×size RoI crop the detector sees: a full frame cut where roi=ground_truth cuts it."""
+    if sample.image.shape[:2] == (size, size):
         return sample
-    if sample.meta.roi_box is not None:
-        x, y, w, h = (int(v) for v in sample.meta.roi_box)
-    else:
-        x, y, w, h = centred_box(*keypoint_centre(sample.keypoints), frame_wh(sample), size)
+    x, y, w, h = GroundTruthRoI(GroundTruthRoI.Config(crop_size=size)).box(sample)
     image = np.ascontiguousarray(sample.image[y : y + h, x : x + w])
-    return Sample(image=image, keypoints=sample.keypoints - np.float32([x, y]), meta=sample.meta)
+    return Sample(image=image, keypoints=crop_offset(sample.keypoints, (x, y)), meta=sample.meta)
 
 
 @dataclass
@@ -127,7 +124,6 @@ class TemplateLineDetector(Detector):
     """The runner crops full frames to this RoI size."""
     fit_split: ClassVar[str] = "train"
     """The runner calls fit() with this split's samples before predicting."""
-    needs_fit: ClassVar[bool] = True
 
     @dataclass
     class Config(PluginConfig):
@@ -197,8 +193,8 @@ class TemplateLineDetector(Detector):
         super().__init__(config)
         self.still: _Reference | None = None
         self.sequence: _Reference | None = None
-        self.previous: np.ndarray | None = None
-        self.origin: np.ndarray | None = None
+        self.track: FrameTrack | None = None
+        """Where the points of the sequence begun last were on its first and its last frame."""
 
     # --- image views -------------------------------------------------------------------------
 
@@ -350,7 +346,7 @@ class TemplateLineDetector(Detector):
         labelled = labelled[: self.config.fit_max_samples]
         crops = [as_crop(s, CROP_SIZE) for s in labelled]
         reference = self._reference_from(crops)
-        detected = np.stack([self._detect(self._views(c.image), reference, None) for c in crops])
+        detected = np.stack([self._detect(self._views(c.image), reference) for c in crops])
         residual = detected - np.stack([c.keypoints for c in crops])
         # Only good detections say something about the systematic offset; misses would drag it.
         good = np.abs(residual) < 5.0
@@ -359,18 +355,18 @@ class TemplateLineDetector(Detector):
             for k in range(3)
         ])
         self.still = reference
-        self.sequence, self.previous = None, None
+        self.sequence, self.track = None, None
 
     def begin_sequence(self, samples: Sequence[Sample]) -> None:
         """Calibrate on the RoI crops of a sequence's first frames; frames then follow each other until the next call."""
         if not samples or samples[0].meta.sequence is None:
-            self.sequence, self.previous = None, None
+            self.sequence, self.track = None, None
             return
         first = samples[0]
         if self.config.first_frame_labels and first.keypoints is not None and np.isfinite(first.keypoints).all():
             start = np.asarray(first.keypoints, dtype=np.float64)
         elif self.still is not None:
-            start = self._detect(self._views(first.image), self.still, None)
+            start = self._detect(self._views(first.image), self.still)
             if not np.isfinite(start).all():
                 raise ValueError(f"template_line: cannot locate the points on the first frame of {first.meta.sequence!r}")
         else:
@@ -381,11 +377,11 @@ class TemplateLineDetector(Detector):
             reference.steps = self.still.steps
             reference.edge_dirs = np.where(np.isfinite(reference.edge_dirs), reference.edge_dirs, self.still.edge_dirs)
         # The offset between the labels and the lines found on the first frame stays with the sequence.
-        found = self._detect(self._views(first.image), reference, start, start)
+        drift = self.config.max_drift_px
+        found = self._detect(self._views(first.image), reference, FrameTrack(start, start, drift))
         reference.bias = np.where(np.isfinite(found), found - start, 0.0)
         self.sequence = reference
-        self.previous = start
-        self.origin = start + reference.bias
+        self.track = FrameTrack(start, start + reference.bias, drift)
 
     # --- detection -------------------------------------------------------------------------
 
@@ -416,36 +412,27 @@ class TemplateLineDetector(Detector):
         t = self.config.template_size
         return (int(x0), int(y0), int(x0) + t + 2 * half_x + 1, int(y0) + t + 2 * half_y + 1)
 
-    def _near(self, place: np.ndarray, origin: np.ndarray | None) -> np.ndarray:
-        """A place kept within max_drift_px of the sequence's first-frame place, so a track cannot run away."""
-        if origin is None:
-            return place
-        drift = self.config.max_drift_px
-        return origin + np.clip(place - origin, -drift, drift)
-
-    def _detect(self, views: _Views, ref: _Reference, previous: np.ndarray | None,
-                origin: np.ndarray | None = None) -> np.ndarray:
-        """The three points in one RoI: near `previous` (last frame's output) where given, never further
-        than max_drift_px from `origin` (first frame's points); else by a search of the whole RoI."""
+    def _detect(self, views: _Views, ref: _Reference, track: FrameTrack | None = None) -> np.ndarray:
+        """The three points in one RoI: near the track's places where it has found the wheel; else by a search
+        of the whole RoI."""
         c = self.config
         points = np.full((3, 2), np.nan)
-        tracking = previous is not None and np.isfinite(previous[0]).all()
-        if tracking:
-            wheel, score = self._match(views.gray, ref.template, self._window(self._near(previous[0] + ref.bias[0], None if origin is None else origin[0]),
-                                             c.track_wheel_px, c.track_wheel_dy_px))
+        guess = track.expected(0, ref.bias) if track is not None else None
+        if guess is not None:
+            wheel, score = self._match(views.gray, ref.template, self._window(guess, c.track_wheel_px, c.track_wheel_dy_px))
             if score < c.min_match_score:
-                wide = origin[0] if origin is not None else previous[0] + ref.bias[0]
-                wheel, score = self._match(views.gray, ref.template, self._window(wide, c.max_drift_px, c.track_wheel_dy_px))
+                wide = self._window(track.origin[0], c.max_drift_px, c.track_wheel_dy_px)
+                wheel, score = self._match(views.gray, ref.template, wide)
         else:
             wheel, score = self._match(views.gray, ref.template, None)
         if not np.isfinite(wheel).all():
             return points
         points[0] = wheel
         for k in (0, 1):
-            if tracking and np.isfinite(previous[k + 1]).all():
-                # A rail line is followed from its own last place: a wheel mismatch must not drag it.
-                expected = self._near(previous[k + 1] + ref.bias[k + 1], None if origin is None else origin[k + 1])
-                half = c.track_edge_px
+            # A rail line is followed from its own last place: a wheel mismatch must not drag it.
+            followed = track.expected(k + 1, ref.bias) if guess is not None else None
+            if followed is not None:
+                expected, half = followed, c.track_edge_px
             else:
                 expected, half = wheel + ref.offsets[k], c.edge_window_px
             found = self._edge_point(views, expected, half, ref, k)
@@ -461,12 +448,9 @@ class TemplateLineDetector(Detector):
             raise RuntimeError("template_line: call fit() (stills) or begin_sequence() (sequences) before predict()")
         out = np.empty((len(images), 3, 2), dtype=np.float32)
         for i, image in enumerate(images):
-            tracking = self.sequence is not None
-            points = self._detect(self._views(image), reference, self.previous if tracking else None,
-                                  self.origin if tracking else None)
-            if self.sequence is not None:
-                # A lost point keeps its last place so the next frame still has somewhere to look.
-                self.previous = np.where(np.isfinite(points), points, self.previous)
+            points = self._detect(self._views(image), reference, self.track)
+            if self.track is not None:
+                self.track.follow(points)
             out[i] = points
         return out
 
