@@ -43,8 +43,8 @@ def test_bad_labelme_files_fail_the_run_naming_each(labelme_root: Path, tmp_path
     record = run_once(tmp_path / "results", "dataset=labelme", f"dataset.root={root}", "dataset.split=test",
                       "detector=template_line", "tracker=none")
     assert time.perf_counter() - start < 60  # not decoded: that took minutes and gigabytes
-    assert record["status"] == "failed"
-    error = record["error"]
+    assert record.status == "failed"
+    error = record.error
     assert f"{images / 'img_000.jpg'}: images img_000.jpg, img_000.png share the stem 'img_000'" in error, error
     assert f"{labels / 'img_001.json'}: shape labels ['P_r1', 'P_w', 'foo'] name some of P_w, P_r1, P_r2 but not all" in error
     assert f"{images / 'img_002.png'}: declares " in error and "benchbench decodes images of at most 50000000" in error
@@ -61,6 +61,6 @@ def test_time_stamps_that_stand_still_go_back_or_jump_name_gt_csv(tmp_path: Path
     (folder / GT).write_text("frame,time_s,x_w,y_w,x_r1,y_r1,x_r2,y_r2\n" + "\n".join(rows) + "\n")
     record = run_once(tmp_path / "results", "dataset=labelled_sequences", f"dataset.root={tmp_path / 'data'}",
                       "detector=template_line", "tracker=none")
-    assert record["status"] == "failed"
+    assert record.status == "failed"
     assert f"{folder / GT}: time_s must increase by more than 0 and at most 10 frames (0.4 s at 25 fps) per row; " \
-           f"{said}" in record["error"], record["error"]
+           f"{said}" in record.error, record.error

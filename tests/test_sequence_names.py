@@ -24,9 +24,9 @@ def test_a_meta_name_with_a_path_or_formula_fails_naming_meta_json(tmp_path: Pat
     folder = write_sequence(tmp_path / "data" / "seq_a", name=name)
     record = run_once(tmp_path / "work" / "results", "dataset=labelled_sequences", f"dataset.root={tmp_path / 'data'}",
                       "detector=template_line", "tracker=none", "output.video=true")
-    assert record["status"] == "failed"
-    assert f"{folder / META}: name (meta.json's, else the folder's) must be a name" in record["error"], record["error"]
-    assert repr(name) in record["error"]
+    assert record.status == "failed"
+    assert f"{folder / META}: name (meta.json's, else the folder's) must be a name" in record.error, record.error
+    assert repr(name) in record.error
     assert videos_written(tmp_path) == []
 
 
@@ -36,8 +36,8 @@ def test_a_corner_case_label_that_is_a_formula_fails_naming_gt_csv(tmp_path: Pat
     (folder / GT).write_text("\n".join([rows[0] + ",corner_case", *(row + ",=HYPERLINK(1)" for row in rows[1:])]) + "\n")
     record = run_once(tmp_path / "results", "dataset=labelled_sequences", f"dataset.root={tmp_path / 'data'}",
                       "detector=template_line", "tracker=none")
-    assert record["status"] == "failed"
-    assert f"{folder / GT}: corner_case must be a name" in record["error"], record["error"]
+    assert record.status == "failed"
+    assert f"{folder / GT}: corner_case must be a name" in record.error, record.error
 
 
 def test_a_plain_name_writes_its_video_in_the_run_folder(tmp_path: Path) -> None:
@@ -45,7 +45,7 @@ def test_a_plain_name_writes_its_video_in_the_run_folder(tmp_path: Path) -> None
     out = tmp_path / "work" / "results"
     record = run_once(out, "dataset=labelled_sequences", f"dataset.root={tmp_path / 'data'}",
                       "detector=template_line", "tracker=none", "output.video=true")
-    assert record["status"] == "ok", record.get("error")
+    assert record.status == "ok", record.error
     assert videos_written(tmp_path) == [out / "run" / "videos" / "curve 3.mp4"]
 
 
@@ -57,8 +57,8 @@ def test_a_video_sequence_name_with_a_path_fails_naming_the_key(tmp_path: Path) 
     record = run_once(tmp_path / "work" / "results", "dataset=video", f"dataset.path={tmp_path / 'clip.avi'}",
                       "dataset.sequence=../../escaped", "roi=fixed", "detector=template_line", "tracker=none",
                       "output.video=true")
-    assert record["status"] == "failed"
-    assert "dataset.sequence: the sequence's name must be a name" in record["error"], record["error"]
+    assert record.status == "failed"
+    assert "dataset.sequence: the sequence's name must be a name" in record.error, record.error
     assert videos_written(tmp_path) == []
 
 
@@ -87,7 +87,7 @@ def test_a_dataset_plugins_sequence_name_with_a_path_writes_no_video(tmp_path: P
                     distribution="escaping-plugins")
     record = run_once(tmp_path / "work" / "results", "dataset=escaping", "detector=template_line", "tracker=none",
                       "output.video=true")
-    assert record["status"] == "failed"
-    assert record["error"].startswith("ContractViolation: dataset 'escaping' (escaping-plugins 0.1.0) on planted: "
-                                      "sequence must be a name"), record["error"]
+    assert record.status == "failed"
+    assert record.error.startswith("ContractViolation: dataset 'escaping' (escaping-plugins 0.1.0) on planted: "
+                                      "sequence must be a name"), record.error
     assert videos_written(tmp_path) == []
