@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from benchbench.core.paths import file_sha256
+from benchbench.core.hashing import file_fingerprint
 from benchbench.nn.checkpoints import CheckpointMeta, CheckpointMismatch, save_checkpoint
 from benchbench.core.config import build_plugin
-from benchbench.core.contracts import MissingWeights
+from benchbench.core.contracts import HasWeights, MissingWeights
 from benchbench.core.registry import get_plugin_class
 from benchbench.nn.lightpointnet import LightPointNet
 
@@ -54,12 +54,15 @@ def test_weights_of_another_input_shape_are_refused(tmp_path: Path) -> None:
         build_plugin("detector", {"name": "lightpointnet", "weights": str(path)})
 
 
-def test_weights_path_loads_any_checkpoint(tmp_path: Path) -> None:
+def test_detector_weights_path_loads_any_checkpoint_with_its_card(tmp_path: Path) -> None:
     path = lpn_checkpoint(tmp_path / "lpn.pt")
     detector = build_plugin("detector", {"name": "lightpointnet", "weights": str(path)})
-    assert detector.weights_path == path
-    assert detector.fingerprint() == file_sha256(path)
-    assert detector.checkpoint.plugin == "lightpointnet"
+    card = detector.weights_card()
+    assert isinstance(detector, HasWeights) and card.path == path
+    assert detector.fingerprint() == card.fingerprint == file_fingerprint(path)
+    assert card.plugin == "lightpointnet" and card.input_size == (256, 256)
+    # a checkpoint that records no training: its training data and point definition are not known
+    assert card.training_data == {} and card.wheel_point is None
 
 
 needs_shipped = pytest.mark.skipif(not SHIPPED.is_file(), reason="no shipped LightPointNet weights yet")
@@ -68,12 +71,12 @@ needs_shipped = pytest.mark.skipif(not SHIPPED.is_file(), reason="no shipped Lig
 @needs_shipped
 def test_shipped_lightpointnet_is_the_default(empty_cache: Path) -> None:
     detector = build_plugin("detector", {"name": "lightpointnet"})
-    assert detector.weights_path == SHIPPED
-    assert detector.fingerprint() == file_sha256(SHIPPED)
+    card = detector.weights_card()
+    assert card.path == SHIPPED
+    assert detector.fingerprint() == card.fingerprint == file_fingerprint(SHIPPED)
     assert SHIPPED.stat().st_size < 20 * 2**20
-    meta = detector.checkpoint
-    assert meta.storage_dtype == "float16" and meta.epochs > 0 and meta.data_fingerprint
-    assert "err_px_mean.mean3" in meta.val_metrics
+    assert card.training_data["name"] == "synthetic_stills" and card.wheel_point == "flange_tip"
+    np.testing.assert_allclose(np.array(card.normalisation), np.stack(detector.normalisation()), rtol=1e-6)
 
 
 @needs_shipped
@@ -103,7 +106,7 @@ def test_shipped_weights_find_the_points_on_synthetic_test_stills(name: str) -> 
     data = build_plugin("dataset", {"name": "synthetic_stills", "split": "test"})
     samples = [s for _, s in zip(range(96), data)]
     detector = build_plugin("detector", {"name": name})
-    assert detector.weights_path == shipped
+    assert detector.weights_card().path == shipped
     pred = detector.predict(np.stack([s.image for s in samples]))
     metrics = point_metrics(pred, np.stack([s.keypoints for s in samples]), 1.0)
     print({k: round(v, 3) for k, v in metrics.items() if k.startswith("bin_")})

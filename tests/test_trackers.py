@@ -30,9 +30,9 @@ def rule_engine(**overrides):
     return build_plugin("tracker", {"name": "rule_engine", **overrides})
 
 
-def run(tracker, frames, fps: float = FPS, reference=None):
+def run(tracker, frames, fps: float = FPS):
     """Feed (N, 3, 2) detections; the list of TrackSteps."""
-    tracker.reset(Calibration(mm_per_px=MM, fps=fps, reference=reference))
+    tracker.reset(Calibration(mm_per_px=MM, fps=fps))
     return [tracker.update(np.asarray(p, dtype=np.float32), k / fps) for k, p in enumerate(frames)]
 
 
@@ -104,10 +104,15 @@ def test_rule1_drift_away_from_the_reference_is_corrected_then_inherited():
     assert "corrected" in verdicts and verdicts[-1] == "inherited"
 
 
-def test_calibrated_reference_is_rule1s_y_ref():
-    reference = (STILL + [[0, 40.0], [0, 40.0], [0, 40.0]]).astype(np.float32)
-    steps = run(rule_engine(), steady(5), reference=reference)
-    assert steps[0].verdict == "accepted"  # the first frame after a reset is always accepted
+def test_the_first_finite_detection_after_a_reset_is_rule1s_y_ref():
+    tracker = rule_engine()
+    shifted = steady(5) + np.array([0, 40.0], dtype=np.float32)
+    run(tracker, shifted)
+    # a new sequence forgets the old reference: the shifted wheel is the reference of its own sequence
+    steps = run(tracker, shifted)
+    assert all(s.verdict == "accepted" for s in steps)
+    # within one sequence a wheel 40 px off its first detection breaks rule 1 on every frame
+    steps = run(tracker, np.concatenate([steady(1), shifted]))
     assert all(s.verdict == "inherited" and "rule1" in s.fired_rules for s in steps[1:])
 
 

@@ -3,15 +3,23 @@
 Every plugin is a class registered under an entry point. It carries its defaults as a
 dataclass `Config` (a subclass of PluginConfig) and is built as `cls(config)`. The core only
 knows these base classes, never a plugin module.
+
+Everything the framework calls on a plugin is declared here: the methods of the base classes
+(abstract where a plugin must write its own), and small protocols for the optional abilities
+(`HasWeights`, `TrainableRoi`). The registry checks a plugin against them when it loads it
+(benchbench.core.plugin_check).
 """
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import Any, Callable, ClassVar, Iterator, Literal, Sequence
+from pathlib import Path
+from typing import Any, Callable, ClassVar, Iterator, Literal, Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
+from benchbench.core.images import Box, Frame
 from benchbench.core.ranges import ConfigProblem, at_least, between, found
 
 
@@ -28,7 +36,7 @@ class PluginConfig:
         return inherited() if inherited is not None else []
 
 
-class Plugin:
+class Plugin(ABC):
     """Base of every plugin: holds its resolved config."""
 
     Config: ClassVar[type[PluginConfig]] = PluginConfig
@@ -65,9 +73,9 @@ class SampleMeta:
 
 @dataclass
 class Sample:
-    """One image with its keypoints (None when unlabelled) and meta."""
+    """One frame with its keypoints (None when unlabelled) and meta."""
 
-    image: np.ndarray
+    image: Frame
     keypoints: np.ndarray | None
     meta: SampleMeta
 
@@ -79,11 +87,18 @@ class Dataset(Plugin):
         """Only the first `count` samples will be read (a run's limit=): a dataset that makes its data may make
         only those, before its first len() or iteration (default: nothing; the reader stops after `count`)."""
 
-    def __len__(self) -> int:
-        raise NotImplementedError
+    def wheel_point(self) -> str | None:
+        """Where the labels put P_w on the wheel (the point definition, e.g. 'flange_tip'): the `wheel_point` option
+        of a dataset that has one; None where the data does not say (a user's labels)."""
+        return getattr(self.config, "wheel_point", None)
 
+    @abstractmethod
+    def __len__(self) -> int:
+        """How many samples iteration yields."""
+
+    @abstractmethod
     def __iter__(self) -> Iterator[Sample]:
-        raise NotImplementedError
+        """The samples in order."""
 
 
 # --- corruption -------------------------------------------------------------------------------
@@ -93,6 +108,7 @@ class CorruptionConfig(PluginConfig):
     """Defaults shared by corruptions: the severity 1..5 of ImageNet-C."""
 
     severity: int = 3
+    """The severity a run passes to every call (`corruption.severity`); a corruption applies the call's."""
 
     def check(self) -> list[ConfigProblem]:
         """Severity 1..5 for every corruption, third-party ones included, before any image is corrupted."""
@@ -100,12 +116,17 @@ class CorruptionConfig(PluginConfig):
 
 
 class Corruption(Plugin):
-    """(image, severity, rng, keypoints) -> (image, keypoints); photometric ones keep the keypoints."""
+    """(image, severity, rng, keypoints) -> (image, keypoints); photometric ones keep the keypoints.
+
+    The severity is the call's, the one source: a run passes its `corruption.severity`, the training
+    augmentation one it draws per step; a corruption never reads `config.severity` itself.
+    """
 
     Config: ClassVar[type[PluginConfig]] = CorruptionConfig
     geometric: ClassVar[bool] = False
     """True where the corruption moves keypoints (flip, rotation, perspective, crop)."""
 
+    @abstractmethod
     def __call__(
         self,
         image: np.ndarray,
@@ -113,14 +134,10 @@ class Corruption(Plugin):
         rng: np.random.Generator,
         keypoints: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray | None]:
-        raise NotImplementedError
+        """The corrupted image (a new H×W×3 uint8 array, or the input where nothing changes) and its keypoints."""
 
 
 # --- RoI calibration --------------------------------------------------------------------------
-
-Box = tuple[int, int, int, int]
-"""(x, y, w, h) of a box in pixels of the full frame."""
-
 
 @dataclass
 class RoiConfig(PluginConfig):
@@ -142,9 +159,23 @@ class RoiLocator(Plugin):
     def calibrate(self, samples: Sequence[Sample]) -> None:
         """Learn what is needed from the first samples of a sequence (default: nothing)."""
 
+    @abstractmethod
     def box(self, sample: Sample) -> Box:
         """The RoI box of one full-frame sample."""
-        raise NotImplementedError
+
+
+@runtime_checkable
+class TrainableRoi(Protocol):
+    """A RoI locator whose network `python -m benchbench.train.roi` trains (yolov3_tiny)."""
+
+    def use_network(self, network: Any, anchors: Any) -> None:
+        """Locate with a network in memory (the one being trained) instead of loading weights."""
+
+    def box_from_resized(self, image: np.ndarray, wh: tuple[float, float]) -> Box:
+        """The crop box of a frame of size wh (width, height), given as the network's resized input image."""
+
+    def weights_path(self) -> Path:
+        """The weights file the locator loads, where the trainer writes its best weights by default."""
 
 
 # --- detector --------------------------------------------------------------------------------
@@ -172,8 +203,9 @@ class Detector(Plugin):
     def begin_sequence(self, samples: Sequence[Sample]) -> None:
         """Calibrate on the first (RoI-cropped) frames of a sequence before its frames are predicted (default: nothing)."""
 
+    @abstractmethod
     def predict(self, images: np.ndarray) -> np.ndarray:
-        raise NotImplementedError
+        """N×H×W×3 uint8 RGB images -> N×3×2 float32 points in their pixels; NaN: a miss."""
 
     def complexity(self) -> dict[str, float]:
         """params / macs / flops per image of a detector without a network; empty where not applicable.
@@ -187,6 +219,33 @@ class MissingWeights(RuntimeError):
     """A learned detector asked for without any weights; the message says how to train it."""
 
 
+@dataclass(frozen=True)
+class WeightsCard:
+    """What a weights file is: where it lies, its content hash, the input it takes and the data it was trained on."""
+
+    path: Path
+    fingerprint: str
+    """sha256 of the file (64 hex characters)."""
+    plugin: str
+    """The plugin the weights were trained for."""
+    input_size: tuple[int, int]
+    """(width, height) of the network's input."""
+    normalisation: tuple[tuple[float, ...], tuple[float, ...]] | None
+    """Per-channel RGB (mean, std) of the input, on images scaled to [0, 1]; None: the images scaled to [0, 1] only."""
+    training_data: dict[str, Any]
+    """The config of the dataset the weights were trained on ({} where the checkpoint does not say)."""
+    wheel_point: str | None
+    """Where P_w lay on the wheel in that data (its point definition); None where not known."""
+
+
+@runtime_checkable
+class HasWeights(Protocol):
+    """A plugin loaded from a weights file (a learned detector, the patch refiner, the yolov3_tiny RoI)."""
+
+    def weights_card(self) -> WeightsCard:
+        """The card of the weights it runs."""
+
+
 class LearnedDetector(Detector):
     """A detector backed by a torch.nn.Module whose forward includes the decoding to points.
 
@@ -196,12 +255,13 @@ class LearnedDetector(Detector):
 
     input_size: ClassVar[tuple[int, int] | None] = (256, 256)
 
+    @abstractmethod
     def network(self) -> Any:
-        raise NotImplementedError
+        """The eval-mode torch.nn.Module: forward(preprocessed input) -> N×3×2 points in input pixels."""
 
+    @abstractmethod
     def preprocess(self, images: np.ndarray) -> np.ndarray:
         """uint8 N×H×W×3 RGB -> float32 N×3×H×W network input."""
-        raise NotImplementedError
 
     def normalisation(self) -> tuple[np.ndarray, np.ndarray] | None:
         """Per-channel RGB (mean, std) where preprocess is exactly (images / 255 − mean) / std moved to N×3×H×W; else None.
@@ -220,8 +280,9 @@ class Refiner(Plugin):
     It runs right after the detector, on the crops the detector saw; NaN points stay NaN.
     """
 
+    @abstractmethod
     def refine(self, images: np.ndarray, points: np.ndarray) -> np.ndarray:
-        raise NotImplementedError
+        """The points (N×3×2 float32) moved by what the crops show; NaN points stay NaN."""
 
     def complexity(self) -> dict[str, float]:
         """params / macs / flops per image (all three points), added to the detector's; empty where not applicable."""
@@ -256,9 +317,9 @@ class ImagePredictor:
 class Backend(Plugin):
     """Runs a learned detector's network: pytorch, onnxruntime, tensorrt."""
 
+    @abstractmethod
     def prepare(self, detector: LearnedDetector) -> Predictor:
         """A function running the detector's network on this backend; raises BackendUnavailable."""
-        raise NotImplementedError
 
     def prepare_images(self, detector: LearnedDetector) -> ImagePredictor:
         """The detector on this backend from uint8 crops, as the runner calls it: detector.preprocess, then prepare()'s predictor.
@@ -277,12 +338,11 @@ VERDICTS: tuple[str, ...] = ("accepted", "corrected", "inherited")
 
 @dataclass
 class Calibration:
-    """What a tracker knows of a sequence before its first frame."""
+    """What a tracker knows of a sequence before its first frame; a tracker takes its reference points from the
+    sequence's first finite detection."""
 
     mm_per_px: float
     fps: float = 30.0
-    reference: np.ndarray | None = None
-    """Reference keypoints (3, 2) from calibration, e.g. for y_ref; None: take the first frame."""
 
 
 @dataclass
@@ -301,8 +361,10 @@ class Tracker(Plugin):
     """True where the tracker also sees each frame: the runner then calls update(points, t, frame=image), the image
     (H×W×3 uint8 RGB) the points are in pixels of — the RoI crop the detector saw."""
 
+    @abstractmethod
     def reset(self, calibration: Calibration) -> None:
-        raise NotImplementedError
+        """Start a sequence."""
 
+    @abstractmethod
     def update(self, points: np.ndarray, t: float) -> TrackStep:
-        raise NotImplementedError
+        """The tracked points of one frame (3×2 in pixels, t in seconds) with the verdict and the rules that fired."""

@@ -260,12 +260,12 @@ class RuleEngine:
         self.reacquisition = Reacquisition(self.rules)
         self.reset(1.0, 30.0)
 
-    def reset(self, mm_per_px: float, fps: float, reference: Points | None = None) -> None:
-        """Start a sequence; without a reference the first finite frame becomes it."""
+    def reset(self, mm_per_px: float, fps: float) -> None:
+        """Start a sequence; its first finite frame becomes the reference."""
         check_scale(mm_per_px, fps)
         self.mm_per_px = mm_per_px
         self.fps = fps
-        self.reference = None if reference is None else Reference.of(reference)
+        self.reference: Reference | None = None
         self.previous: list[list[float]] | None = None
         self.t_previous: float | None = None
         self.reacquisition.reset()

@@ -1,7 +1,8 @@
 """Plugin discovery through entry points: finding (metadata only) is separate from loading (import).
 
-A plugin that fails to import, or is not the right kind of class, is reported with its
-distribution and error; the others still load. Two distributions registering one name in one
+A plugin that fails to import, is not the right kind of class, or breaks its contract (a missing
+abstract method, a method taking other arguments than its contract: benchbench.core.plugin_check)
+is reported with its distribution and error; the others still load. Two distributions registering one name in one
 group is an error naming both.
 """
 
@@ -21,6 +22,7 @@ from benchbench.core.contracts import (
     RoiLocator,
     Tracker,
 )
+from benchbench.core.plugin_check import contract_problems
 
 AXES: dict[str, tuple[str, type[Plugin]]] = {
     "dataset": ("benchbench.datasets", Dataset),
@@ -109,7 +111,7 @@ def find_plugins(axis: str | None = None) -> list[PluginRef]:
 
 
 def load_plugin(ref: PluginRef) -> LoadedPlugin:
-    """Import one plugin and check it is a class of its axis with a Config dataclass."""
+    """Import one plugin and check it is a class of its axis with a Config dataclass that fulfils its contract."""
     base = AXES[ref.axis][1]
     try:
         obj = metadata.EntryPoint(name=ref.name, value=ref.value, group=ref.group).load()
@@ -120,6 +122,9 @@ def load_plugin(ref: PluginRef) -> LoadedPlugin:
     config_cls = getattr(obj, "Config", None)
     if not (isinstance(config_cls, type) and issubclass(config_cls, PluginConfig)):
         return LoadedPlugin(ref, error=f"{ref.value}.Config is not a dataclass derived from PluginConfig")
+    problems = contract_problems(obj, base)
+    if problems:
+        return LoadedPlugin(ref, error=f"{ref.value} breaks its contract: {'; '.join(problems)}")
     return LoadedPlugin(ref, cls=obj)
 
 

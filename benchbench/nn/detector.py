@@ -16,12 +16,13 @@ import numpy as np
 import torch
 from torch import nn
 
-from benchbench.core.paths import file_sha256
-from benchbench.nn.checkpoints import load_into
 from benchbench.core.config import MAX_BATCH
-from benchbench.core.contracts import LearnedDetector, MissingWeights, PluginConfig
-from benchbench.core.ranges import ConfigProblem, between, found
+from benchbench.core.contracts import LearnedDetector, PluginConfig, WeightsCard
 from benchbench.core.paths import cache_dir
+from benchbench.core.ranges import ConfigProblem, between, found
+from benchbench.nn.batched import predict_batched
+from benchbench.nn.checkpoints import load_into
+from benchbench.nn.weights import resolve_weights, weights_card
 
 MEAN = np.array([0.485, 0.456, 0.406], dtype=np.float32)
 STD = np.array([0.229, 0.224, 0.225], dtype=np.float32)
@@ -53,9 +54,9 @@ class LearnedDetectorConfig(PluginConfig):
     """Train (profile=full) when no weights are found, instead of failing."""
     device: str = "cpu"
     channels_last: bool = True
-    """NHWC memory layout (faster convolutions on CPU)."""
+    """NHWC memory layout of predict() (faster convolutions on CPU); a run's backend sets its own."""
     batch_size: int = 16
-    """Images per forward pass in predict()."""
+    """Images per forward pass in predict(); a run passes the detector its own `batch_size` images at a time."""
 
     def check(self) -> list[ConfigProblem]:
         """A batch of 1..MAX_BATCH images, a device torch can name."""
@@ -78,9 +79,9 @@ class TorchPointDetector(LearnedDetector):
 
     def __init__(self, config: LearnedDetectorConfig) -> None:
         super().__init__(config)
-        self.weights_path = self.resolve_weights()
+        path = self.resolve_weights()
         self._net = self.build_network(config)
-        self.checkpoint = load_into(self._net, self.weights_path, (3, *self.input_size[::-1]))
+        self._card = weights_card(path, load_into(self._net, path, (3, *self.input_size[::-1])), self.normalisation())
         self._net.eval().to(config.device)
         if config.channels_last:
             self._net.to(memory_format=torch.channels_last)
@@ -103,20 +104,19 @@ class TorchPointDetector(LearnedDetector):
     def resolve_weights(self) -> Path:
         """The checkpoint to load: config.weights, shipped, last trained, or trained now (auto_train)."""
         name = self.config.name
-        if self.config.weights:
-            return Path(self.config.weights).expanduser()
-        for candidate in (self.shipped_weights, trained_dir(name) / "best.pt"):
-            if candidate is not None and candidate.is_file():
-                return candidate
-        raise MissingWeights(
+        return resolve_weights(self.config.weights, (self.shipped_weights, trained_dir(name) / "best.pt"), (
             f"detector {name!r} has no trained weights: train them with `{self.train_command()}` "
             f"({self.train_estimate} on a 2-core Xeon CPU), or pass detector.weights=PATH, "
             f"or set detector.auto_train=true"
-        )
+        ))
+
+    def weights_card(self) -> WeightsCard:
+        """The card of the loaded weights: file, sha256, input, normalisation and training data."""
+        return self._card
 
     def fingerprint(self) -> str:
         """sha256 of the weights file."""
-        return file_sha256(self.weights_path)
+        return self._card.fingerprint
 
     def network(self) -> nn.Module:
         return self._net
@@ -139,15 +139,9 @@ class TorchPointDetector(LearnedDetector):
         target = tuple(self.input_size)
         if (width, height) != target:
             images = np.stack([cv2.resize(im, target, interpolation=cv2.INTER_AREA) for im in images])
-        out = []
-        with torch.inference_mode():
-            for start in range(0, len(images), self.config.batch_size):
-                batch = torch.from_numpy(self.preprocess(images[start : start + self.config.batch_size]))
-                batch = batch.to(self.config.device)
-                if self.config.channels_last:
-                    batch = batch.contiguous(memory_format=torch.channels_last)
-                out.append(self._net(batch).float().cpu().numpy())
-        points = np.concatenate(out).astype(np.float32) if out else np.zeros((0, 3, 2), np.float32)
+        layout = torch.channels_last if self.config.channels_last else torch.contiguous_format
+        points = predict_batched(self._net, images, self.config.batch_size, prepare=self.preprocess,
+                                 device=self.config.device, memory_format=layout)
         if (width, height) != target:
             # Pixel centres: x_in + 0.5 scales with the image, not x_in.
             scale = np.array([width / target[0], height / target[1]], dtype=np.float32)

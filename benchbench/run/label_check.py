@@ -2,23 +2,17 @@
 
 from __future__ import annotations
 
-from benchbench.core.config import option_defaults
-from benchbench.core.contracts import Dataset, Detector
+from benchbench.core.contracts import Dataset, Detector, HasWeights
 
 
 def trained_wheel_point(detector: Detector) -> str | None:
-    """Where P_w lay on the wheel in the data a detector's checkpoint was trained on; None if not known."""
-    meta = getattr(detector, "checkpoint", None)
-    dataset = getattr(meta, "train", {}).get("config", {}).get("dataset", {})
-    if "wheel_point" in dataset:
-        return str(dataset["wheel_point"])
-    # trained before the option existed: at its default, where that dataset has the option
-    return option_defaults("dataset", str(dataset.get("name", ""))).get("wheel_point")
+    """Where P_w lay on the wheel in the data a detector's weights were trained on; None if not known."""
+    return detector.weights_card().wheel_point if isinstance(detector, HasWeights) else None
 
 
 def wheel_point_warning(detector: Detector, dataset: Dataset) -> str | None:
     """A warning where the data labels P_w at another point of the wheel than the detector was trained on."""
-    scored = getattr(dataset.config, "wheel_point", None)
+    scored = dataset.wheel_point()
     trained = trained_wheel_point(detector)
     if scored is None or trained is None or scored == trained:
         return None

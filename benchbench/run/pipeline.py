@@ -47,7 +47,7 @@ from benchbench.core.contracts import (
 )
 from benchbench.core.frames import frame_points, points_to_columns
 from benchbench.core.keypoints import crop_offset
-from benchbench.data.camera import I420Frame
+from benchbench.core.images import I420Frame
 from benchbench.plots.video import write_tracked_video
 from benchbench.data.values import name_problem
 from benchbench.run.contracts_check import ContractViolation, check_step, checked_points

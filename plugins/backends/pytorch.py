@@ -15,6 +15,7 @@ import torch
 
 from benchbench.core.contracts import Backend, BackendUnavailable, ImagePredictor, LearnedDetector, PluginConfig, Predictor
 from benchbench.deploy.image_input import ImageInput, image_batch
+from benchbench.nn.batched import predict_batched
 from benchbench.nn.cpu import bf16_supported
 
 PRECISIONS: tuple[str, ...] = ("fp32", "bf16")
@@ -31,14 +32,9 @@ class TorchPredictor:
         self.threads = torch.get_num_threads()
 
     def __call__(self, inputs: np.ndarray) -> np.ndarray:
-        if inputs.dtype == np.uint8:  # crops: the ImageInput module lays them out itself
-            batch = torch.from_numpy(np.ascontiguousarray(inputs))
-        else:
-            batch = torch.from_numpy(np.ascontiguousarray(inputs, dtype=np.float32)).contiguous(memory_format=self.memory_format)
+        """Points of one batch of inputs."""
         # autocast leaves softmax and the weighted sums of the decode in fp32 (the decoders cast to float)
-        with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bf16):
-            points = self.network(batch)
-        return points.float().numpy()
+        return predict_batched(self.network, inputs, memory_format=self.memory_format, bf16=self.bf16)
 
 
 class PyTorchBackend(Backend):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from abc import abstractmethod
 from typing import Sequence
 
 import numpy as np
@@ -48,6 +49,6 @@ class PhotometricCorruption(Corruption):
         """The corrupted copy of the image and the same keypoints."""
         return self.apply(check_image(image), int(severity), rng), keypoints
 
+    @abstractmethod
     def apply(self, image: np.ndarray, severity: int, rng: np.random.Generator) -> np.ndarray:
         """The corrupted image (a new H×W×3 uint8 array)."""
-        raise NotImplementedError

@@ -9,6 +9,7 @@ so severities 1..5 together cover 0..table[-1] and each one lies further from th
 
 from __future__ import annotations
 
+from abc import abstractmethod
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -40,11 +41,11 @@ class GeometricCorruption(Corruption):
         points = None if keypoints is None else as_keypoints(keypoints)
         return self.transform(check_image(image), int(severity), rng, points)
 
+    @abstractmethod
     def transform(
         self, image: np.ndarray, severity: int, rng: np.random.Generator, keypoints: np.ndarray | None
     ) -> tuple[np.ndarray, np.ndarray | None]:
         """The transformed image and keypoints."""
-        raise NotImplementedError
 
 
 class HorizontalFlip(GeometricCorruption):
@@ -90,9 +91,9 @@ class Warp(GeometricCorruption):
 
     Config = WarpConfig
 
+    @abstractmethod
     def matrix(self, shape: tuple[int, int], severity: int, rng: np.random.Generator) -> MatrixFamily:
         """The matrices of this random draw."""
-        raise NotImplementedError
 
     def transform(
         self, image: np.ndarray, severity: int, rng: np.random.Generator, keypoints: np.ndarray | None

@@ -9,6 +9,7 @@ drawing normal or Poisson numbers per pixel.
 
 from __future__ import annotations
 
+from abc import abstractmethod
 from dataclasses import dataclass, field
 from statistics import NormalDist
 
@@ -47,9 +48,9 @@ class QuantileNoise(PhotometricCorruption):
         levels = 1 << self._bits
         return (np.arange(levels, dtype=np.float64) + 0.5) / levels
 
+    @abstractmethod
     def table(self, severity: int) -> np.ndarray:
         """(256, levels) uint8: output value for each input value and noise quantile."""
-        raise NotImplementedError
 
     def apply(self, image: np.ndarray, severity: int, rng: np.random.Generator) -> np.ndarray:
         """Each channel value replaced by its table entry at a uniformly drawn quantile."""

@@ -9,15 +9,15 @@ from typing import Callable, ClassVar
 import numpy as np
 import torch
 
-from benchbench.core.contracts import MissingWeights, PluginConfig, Refiner
+from benchbench.core.contracts import PluginConfig, Refiner, WeightsCard
 from benchbench.core.keypoints import CROP_SIZE
-from benchbench.core.paths import file_sha256
 from benchbench.core.ranges import ConfigProblem, at_least, found, one_of
 from benchbench.deploy.export import INPUT_NAME, export_onnx
 from benchbench.nn.checkpoints import checkpoint_meta, load_into, read_checkpoint
 from benchbench.nn.complexity import count_complexity
-from benchbench.nn.detector import to_input
+from benchbench.nn.detector import MEAN, STD, to_input
 from benchbench.nn.refiner import PatchRefinerNet, trained_refiner_dir
+from benchbench.nn.weights import resolve_weights, weights_card
 
 
 RUNTIMES: tuple[str, ...] = ("pytorch", "onnxruntime")
@@ -49,26 +49,27 @@ class PatchRefiner(Refiner):
 
     def __init__(self, config: "PatchRefiner.Config") -> None:
         super().__init__(config)
-        self.weights_path = self.resolve_weights()
-        meta = checkpoint_meta(read_checkpoint(self.weights_path))
-        self.net = PatchRefinerNet(**meta.config)
-        load_into(self.net, self.weights_path, (3, self.net.patch, self.net.patch))
+        path = self.resolve_weights()
+        self.net = PatchRefinerNet(**checkpoint_meta(read_checkpoint(path)).config)
+        # the crops are normalised as the detectors' (to_input)
+        self._card = weights_card(path, load_into(self.net, path, (3, self.net.patch, self.net.patch)), (MEAN, STD))
         self.net.eval()
         self.forward = self.onnx_forward() if config.runtime == "onnxruntime" else self.torch_forward
 
     def resolve_weights(self) -> Path:
         """The checkpoint to load: config.weights, shipped, or last trained."""
-        if self.config.weights:
-            return Path(self.config.weights).expanduser()
-        for candidate in (self.shipped_weights, trained_refiner_dir(self.config.name) / "best.pt"):
-            if candidate.is_file():
-                return candidate
-        raise MissingWeights(f"refiner {self.config.name!r} has no trained weights: train them with "
-                             f"`python -m benchbench.train refiner={self.config.name}`, or pass refiner.weights=PATH")
+        name = self.config.name
+        return resolve_weights(self.config.weights, (self.shipped_weights, trained_refiner_dir(name) / "best.pt"),
+                               f"refiner {name!r} has no trained weights: train them with "
+                               f"`python -m benchbench.train refiner={name}`, or pass refiner.weights=PATH")
+
+    def weights_card(self) -> WeightsCard:
+        """The card of the loaded weights: file, sha256, patch size, normalisation and training data."""
+        return self._card
 
     def fingerprint(self) -> str:
         """sha256 of the weights file."""
-        return file_sha256(self.weights_path)
+        return self._card.fingerprint
 
     def refine(self, images: np.ndarray, points: np.ndarray) -> np.ndarray:
         """The points moved by the network; a NaN point stays NaN (its patch is read at the origin, then dropped)."""

@@ -9,11 +9,12 @@ from typing import Sequence
 import numpy as np
 import torch
 
-from benchbench.core.contracts import Box, RoiConfig, RoiLocator, Sample
+from benchbench.core.contracts import Box, RoiConfig, RoiLocator, Sample, WeightsCard
+from benchbench.core.hashing import Digest
 from benchbench.core.keypoints import CROP_SIZE
-from benchbench.core.paths import file_sha256
 from benchbench.core.ranges import ConfigProblem, at_least, between, found
-from benchbench.nn.checkpoints import load_into
+from benchbench.nn.checkpoints import checkpoint_meta, load_into, read_checkpoint
+from benchbench.nn.weights import weights_card
 from benchbench.nn.yolov3_tiny import INPUT_SIZE, YoloV3Tiny, decode, nms, resize_frame
 from benchbench_plugins.roi.boxes import centred_box, frame_wh
 
@@ -55,13 +56,18 @@ class YoloV3TinyRoI(RoiLocator):
         self.fixed: Box | None = None
 
     def weights_path(self) -> Path:
-        """The checkpoint this locator loads."""
+        """The checkpoint this locator loads (and `python -m benchbench.train.roi` writes by default)."""
         return Path(self.config.weights) if self.config.weights else SHIPPED_WEIGHTS
 
-    def fingerprint(self) -> str:
-        """Hash of the weights file."""
+    def weights_card(self) -> WeightsCard:
+        """The card of the weights file: sha256, input size and training data; the frames are scaled to [0, 1] only."""
         path = self.weights_path()
-        return file_sha256(path)[:16] if path.exists() else ""
+        return weights_card(path, checkpoint_meta(read_checkpoint(path)), None)
+
+    def fingerprint(self) -> str:
+        """The weights file's short key (its sha256's first KEY_CHARS characters); '' without a file."""
+        path = self.weights_path()
+        return Digest().add_file(path).key() if path.exists() else ""
 
     def use_network(self, model: YoloV3Tiny, anchors: torch.Tensor) -> None:
         """Use a network in memory (e.g. during training) instead of loading weights."""

@@ -92,8 +92,7 @@ class FrameFlowTracker(Tracker):
 
     def reset(self, calibration: Calibration) -> None:
         """Start a sequence: the filters start at its first finite detection, the keys at its first frame."""
-        reference = None if calibration.reference is None else np.asarray(calibration.reference, dtype=np.float64).tolist()
-        self.engine.reset(calibration.mm_per_px, calibration.fps, reference)
+        self.engine.reset(calibration.mm_per_px, calibration.fps)
         self.detector_var = (self.config.detector_sigma_mm / calibration.mm_per_px) ** 2
         self.x: np.ndarray | None = None
         self.variance = np.zeros(3)

@@ -153,9 +153,7 @@ class KalmanTracker(Tracker):
         check_scale(calibration.mm_per_px, calibration.fps)
         self.mm_per_px = calibration.mm_per_px
         self.fps = calibration.fps
-        self.reference = None if calibration.reference is None else Reference.of(
-            np.asarray(calibration.reference, dtype=np.float64).tolist()
-        )
+        self.reference: Reference | None = None
         px2 = 1.0 / (calibration.mm_per_px * calibration.mm_per_px)
         r = cfg.meas_sigma_mm * cfg.meas_sigma_mm * px2
         # Measurement variance per channel: D and width are differences of two points, centre a mean.

@@ -30,9 +30,8 @@ class RuleEngineTracker(Tracker):
         self.engine = RuleEngine(config)
 
     def reset(self, calibration: Calibration) -> None:
-        """Start a sequence: scale, frame rate and (optionally) the reference points for rules 1 and 3."""
-        reference = None if calibration.reference is None else np.asarray(calibration.reference, dtype=np.float64).tolist()
-        self.engine.reset(calibration.mm_per_px, calibration.fps, reference)
+        """Start a sequence: scale and frame rate; its first finite detection is the reference of rules 1 and 3."""
+        self.engine.reset(calibration.mm_per_px, calibration.fps)
 
     def update(self, points: np.ndarray, t: float) -> TrackStep:
         """This frame's points after the rules, with the verdict and the rules that fired."""

@@ -1,9 +1,13 @@
-"""Camera frames as a machine-vision camera delivers them: raw I420 buffers, converted to RGB on demand.
+"""What a frame is: an H×W×3 uint8 RGB array, or a raw I420 buffer from a machine-vision camera converted on demand.
 
 An I420 frame of W×H is an (H·3/2)×W uint8 buffer: the H×W luma plane, then the U and V planes at
 half resolution (H/2 × W/2 each). Each chroma sample covers a 2×2 block of pixels, so a box with
 even x, y, w and h owns whole blocks, and converting just its pixels gives exactly the box of the
 whole frame's conversion, at the cost of the box instead of the frame.
+
+A dataset's `Sample.image` is a Frame. The runner crops a full frame to its RoI box, converting a raw
+camera frame only inside the box; corruptions, the detector, the refiner and the tracker take
+RGB arrays only.
 """
 
 from __future__ import annotations
@@ -11,7 +15,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from benchbench.core.contracts import Box
+Box = tuple[int, int, int, int]
+"""(x, y, w, h) of a box in pixels of the full frame."""
 
 
 class I420Frame:
@@ -39,3 +44,7 @@ class I420Frame:
         packed[:h] = self.buffer[y : y + h, x : x + w]
         packed[h:].reshape(2, h // 2, w // 2)[:] = chroma[:, y // 2 : (y + h) // 2, x // 2 : (x + w) // 2]
         return cv2.cvtColor(packed, cv2.COLOR_YUV2RGB_I420)
+
+
+Frame = np.ndarray | I420Frame
+"""One frame as a dataset yields it: H×W×3 uint8 RGB, or a raw I420 camera buffer (`shape` is the RGB frame's)."""
