@@ -5,10 +5,11 @@ from __future__ import annotations
 import textwrap
 from pathlib import Path
 
+import pytest
 from support.venvs import EXAMPLE_PLUGIN, make_venv, run_benchbench
 
 from benchbench.core.contracts import Detector, Tracker
-from benchbench.core.registry import AXES, find_plugins, get_plugin_class, load_plugins
+from benchbench.core.registry import AXES, PluginError, find_plugins, get_plugin_class, load_plugins
 
 
 def test_builtins_are_found_through_entry_points():
@@ -84,3 +85,88 @@ def test_same_name_in_one_group_names_both_distributions(tmp_path):
     assert result.returncode == 2
     assert "benchbench-example-plugin" in result.stderr and "bb-clashing-plugin" in result.stderr
     assert "'example_edges'" in result.stderr
+
+
+CONTRACT_BREAKERS = '''
+import numpy as np
+
+from benchbench.core.contracts import Detector, Tracker, TrackStep
+
+
+class NoPredict(Detector):
+    """Forgot predict()."""
+
+
+class PredictsNothing(Detector):
+    def predict(self):
+        return np.zeros((0, 3, 2), np.float32)
+
+
+class NeedsScale(Detector):
+    def predict(self, images, scale):
+        return np.zeros((len(images), 3, 2), np.float32)
+
+
+class RenamedButCallable(Detector):
+    def predict(self, crops, *rest):
+        return np.zeros((len(crops), 3, 2), np.float32)
+
+
+class BlindFrameTracker(Tracker):
+    wants_frames = True
+
+    def reset(self, calibration):
+        pass
+
+    def update(self, points, t):
+        return TrackStep(points, "accepted")
+'''
+
+
+def installed_distribution(root: Path, name: str, module: str, source: str,
+                           entry_points: dict[str, dict[str, str]]) -> Path:
+    """A distribution installed into folder `root` as pip leaves one: the module and its .dist-info with entry points."""
+    (root / f"{module}.py").write_text(textwrap.dedent(source))
+    info = root / f"{name.replace('-', '_')}-1.2.3.dist-info"
+    info.mkdir(parents=True)
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: 1.2.3\n")
+    (info / "entry_points.txt").write_text("".join(
+        f"[{group}]\n" + "".join(f"{ep} = {target}\n" for ep, target in eps.items()) for group, eps in entry_points.items()))
+    return root
+
+
+def test_a_plugin_breaking_its_contract_is_refused_at_load_naming_plugin_distribution_and_method(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    detectors = {name: f"bb_contracts:{name}" for name in ("NoPredict", "PredictsNothing", "NeedsScale", "RenamedButCallable")}
+    monkeypatch.syspath_prepend(str(installed_distribution(
+        tmp_path, "bb-contract-breakers", "bb_contracts", CONTRACT_BREAKERS,
+        {"benchbench.detectors": detectors, "benchbench.trackers": {"BlindFrameTracker": "bb_contracts:BlindFrameTracker"}})))
+    errors = {p.ref.name: (p.ref.distribution, p.error) for p in load_plugins() if p.ref.distribution == "bb-contract-breakers"}
+    assert set(errors) == {*detectors, "BlindFrameTracker"}
+    assert errors["NoPredict"] == ("bb-contract-breakers", "bb_contracts:NoPredict breaks its contract: does not implement "
+                                   "predict() of benchbench.core.contracts.Detector")
+    assert "predict(self) cannot be called as benchbench.core.contracts.Detector.predict(self, images" in errors["PredictsNothing"][1]
+    assert "missing a required argument: 'scale'" in errors["NeedsScale"][1]
+    assert errors["RenamedButCallable"][1] is None  # called by position, as the runner calls it
+    assert "unexpected keyword argument 'frame'" in errors["BlindFrameTracker"][1]
+    # the built-ins still load, and asking for a broken one names it, its distribution and the method
+    assert get_plugin_class("detector", "lightpointnet").__name__ == "LightPointNetDetector"
+    with pytest.raises(PluginError, match=r"^detector 'NoPredict' \(bb-contract-breakers 1\.2\.3\) failed to load: .*predict\(\)"):
+        get_plugin_class("detector", "NoPredict")
+
+
+def test_an_ability_is_checked_where_a_plugin_has_it() -> None:
+    from benchbench.core.contracts import HasWeights, RoiLocator, TrainableRoi
+    from benchbench.core.plugin_check import contract_problems
+
+    yolo = get_plugin_class("roi", "yolov3_tiny")
+    assert issubclass(yolo, TrainableRoi) and issubclass(yolo, HasWeights)
+    assert contract_problems(yolo, RoiLocator) == []
+
+    class OldTrainable(yolo):
+        def box_from_resized(self, image):
+            return (0, 0, 1, 1)
+
+    [problem] = contract_problems(OldTrainable, RoiLocator)
+    assert problem.startswith("box_from_resized(self, image) cannot be called as "
+                              "benchbench.core.contracts.TrainableRoi.box_from_resized(self, image: 'np.ndarray', wh:")
