@@ -9,6 +9,7 @@ import pytest
 from benchbench.core.config import build_plugin
 from benchbench.metrics.delta import centred_rmse, slope_half_width, t_quantile_975
 from benchbench.metrics.sequence import TAB4_DELTA_COLUMNS, implausibility_table, sequence_metrics
+from benchbench.records.record import RunRecord
 from benchbench.run.summary import format_summary
 from support.planted_trajectories import MM_PER_PX, frames_table, plant
 
@@ -107,6 +108,6 @@ def test_tab4_and_the_summary_lead_with_the_delta_error():
     assert list(table.columns[1 : 1 + len(TAB4_DELTA_COLUMNS)]) == list(TAB4_DELTA_COLUMNS)
     assert table.loc["Italy_curve", "disp_drmse_mm.raw"] == pytest.approx(metrics["disp_drmse_mm.raw"])
     assert table.loc["Italy_curve", "disp_gain.raw.ci"] == pytest.approx(metrics["disp_gain.raw.ci"])
-    summary = format_summary({"key": "k", "status": "ok", "metrics": metrics})
+    summary = format_summary(RunRecord(key="k", status="ok", axes={}, metrics=metrics))
     assert "disp_drmse_mm.raw" in summary and "disp_gain.raw.ci" in summary
     assert f"@Italy_curve  disp_drmse_mm {metrics['disp_drmse_mm@Italy_curve']:.4g}" in summary
