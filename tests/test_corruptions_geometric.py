@@ -9,6 +9,7 @@ from omegaconf import OmegaConf
 from benchbench.data.augment import AugmentEntry, Augmenter, PaperAugmentation
 from benchbench.core.config import build_plugin
 from benchbench.core.contracts import Corruption
+from benchbench.core.ranges import ConfigError
 from benchbench.core.registry import UnknownPluginError
 from benchbench.plots.scene_sketch import sketch_wheel_rail
 from benchbench_plugins.corruptions.mixed import PHOTOMETRIC
@@ -142,7 +143,7 @@ def test_mixed_draws_one_member_per_image_at_a_severity_in_range():
     mixed.members = [Recorder(n, m, log) for n, m in zip(mixed.config.members, mixed.members)]
     image = np.full((32, 32, 3), 128, np.uint8)
     for index in range(300):
-        mixed(image, 5, np.random.default_rng([0, index]))
+        mixed(image, 3, np.random.default_rng([0, index]))
     assert len(log) == 300
     assert {name for name, _ in log} == set(PHOTOMETRIC)
     assert {severity for _, severity in log} == {1, 2, 3}
@@ -150,6 +151,18 @@ def test_mixed_draws_one_member_per_image_at_a_severity_in_range():
     fixed.members = [Recorder("fog", fixed.members[0], log)]
     fixed(image, 5, np.random.default_rng(0))
     assert log[-1] == ("fog", 5)
+
+
+def test_mixed_refuses_a_severity_it_would_ignore_at_the_config_and_at_the_call():
+    with pytest.raises(ConfigError, match=r"^corruption\.severity=5: expected 3, the top of severity_range \[1, 3\]"):
+        build_plugin("corruption", {"name": "mixed", "severity": 5})
+    wide = build_plugin("corruption", {"name": "mixed", "severity": 5, "severity_range": [1, 5]})
+    image = np.full((32, 32, 3), 128, np.uint8)
+    with pytest.raises(ValueError, match=r"mixed called at severity 2: expected 5, the top of severity_range \[1, 5\]"):
+        wide(image, 2, np.random.default_rng(0))
+    # the augmentation's mixed step, called at its range's top, draws as the paper's 1..3
+    [step] = [e for e in PaperAugmentation().entries if e.name == "mixed"]
+    assert step.severity == [3] and step.params["severity_range"] == [1, 3]
 
 
 def test_mixed_is_seeded_and_varies_per_image():

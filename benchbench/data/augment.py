@@ -47,7 +47,7 @@ def paper_entries() -> list[AugmentEntry]:
         AugmentEntry("hflip", p=0.5, severity=[1]),
         AugmentEntry("rotation", p=0.5, severity=[1, 5]),
         AugmentEntry("perspective", p=0.5, severity=[1, 5]),
-        AugmentEntry("mixed", p=0.5, severity=[1], params={"severity_range": [1, 3]}),
+        AugmentEntry("mixed", p=0.5, severity=[3], params={"severity_range": [1, 3]}),
     ]
 
 

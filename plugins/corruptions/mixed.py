@@ -21,8 +21,10 @@ class Mixed(Corruption):
     """Per image: one member drawn uniformly, at a severity drawn uniformly from severity_range.
 
     Members are corruption configs (a name, or a mapping with `name` and that plugin's fields),
-    built through the registry, so any installed corruption can join the mix by config. With
-    severity_range set the severity passed in is ignored; severity_range None uses it instead.
+    built through the registry, so any installed corruption can join the mix by config. The
+    severity it is called at is the mix's strongest: with severity_range set it must be the
+    range's top (3 for the paper's 1..3), and any other is refused rather than ignored;
+    severity_range None puts every image at the severity it is called at.
     """
 
     @dataclass
@@ -32,11 +34,14 @@ class Mixed(Corruption):
         """Inclusive [low, high] the severity is drawn from (paper: 1..3)."""
 
         def check(self) -> list[ConfigProblem]:
-            """A severity range within 1..5, low first."""
+            """A severity range within 1..5, low first, whose top is the severity."""
             bounds = self.severity_range
             ok = bounds is None or (len(bounds) == 2 and 1 <= bounds[0] <= bounds[1] <= 5)
             expected = "[low, high] with 1 <= low <= high <= 5"
-            return [*super().check(), *found(None if ok else ConfigProblem("severity_range", bounds, expected))]
+            problems = [*super().check(), *found(None if ok else ConfigProblem("severity_range", bounds, expected))]
+            if ok and bounds is not None and self.severity != bounds[1]:
+                problems.append(ConfigProblem("severity", self.severity, severity_expected(bounds)))
+            return problems
 
     def __init__(self, config: Config) -> None:
         from benchbench.core.config import build_plugin
@@ -57,8 +62,17 @@ class Mixed(Corruption):
         keypoints: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray | None]:
         """The image through one randomly chosen member at a random severity."""
+        bounds = self.config.severity_range
+        if bounds is not None and severity != bounds[1]:
+            raise ValueError(f"mixed called at severity {severity}: expected {severity_expected(bounds)}")
         member = self.members[int(rng.integers(len(self.members)))]
-        if self.config.severity_range is not None:
-            low, high = self.config.severity_range
+        if bounds is not None:
+            low, high = bounds
             severity = int(rng.integers(low, high + 1))
         return member(image, severity, rng, keypoints)
+
+
+def severity_expected(bounds: list[int]) -> str:
+    """What mixed expects of the severity it is called at, for a severity range."""
+    return (f"{bounds[1]}, the top of severity_range {list(bounds)} that each image's severity is drawn from "
+            "(severity_range=null: every image at the severity)")
