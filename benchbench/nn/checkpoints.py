@@ -16,7 +16,8 @@ from typing import Any
 
 import torch
 from torch import nn
-from benchbench.core.paths import atomic_path, cache_dir, file_sha256
+from benchbench.core.hashing import file_fingerprint
+from benchbench.core.paths import atomic_path, cache_dir
 from benchbench.nn.safe_load import load_weights_only
 
 FORMAT_VERSION = 1
@@ -192,7 +193,7 @@ def run_command(args: Any) -> int:
         print(json.dumps(asdict(checkpoint_meta(read_checkpoint(args.path))), indent=1, default=str))
     else:
         out = export_weights(args.source, args.target, half=not args.fp32)
-        print(f"{out} ({out.stat().st_size / 2**20:.1f} MiB, sha256 {file_sha256(out)})")
+        print(f"{out} ({out.stat().st_size / 2**20:.1f} MiB, sha256 {file_fingerprint(out)})")
     return 0
 
 
