@@ -14,7 +14,7 @@ import pytest
 
 from benchbench.core.config import build_plugin
 from benchbench.core.contracts import Detector, PluginConfig, Sample, SampleMeta
-from benchbench.data.camera import I420Frame
+from benchbench.core.images import I420Frame
 from benchbench.run.pipeline import PIPELINE_STAGES, Loop, WorldTime, crop_image
 from benchbench.run.runner import make_predict
 from support.tiny_detectors import sketches, tiny_detector

@@ -28,7 +28,7 @@ import pytest
 
 from benchbench.core.config import build_plugin
 from benchbench.core.contracts import ImagePredictor, LearnedDetector, Sample, SampleMeta
-from benchbench.data.camera import I420Frame
+from benchbench.core.images import I420Frame
 from benchbench.run.pipeline import Loop
 
 from support.image_predictors import Prepared, image_predictors

@@ -16,6 +16,7 @@ from torch import nn
 
 from benchbench.nn.checkpoints import CheckpointMeta, save_checkpoint
 from benchbench.core.contracts import LearnedDetector, PluginConfig
+from benchbench.nn.batched import predict_batched
 from benchbench.nn.decode import IntegralDecoder
 from benchbench.nn.detector import MEAN, STD, to_input
 from benchbench.plots.scene_sketch import sketch_wheel_rail
@@ -92,6 +93,9 @@ class TinyDetector(LearnedDetector):
 
     def preprocess(self, images: np.ndarray) -> np.ndarray:
         return to_input(images)
+
+    def predict(self, images: np.ndarray) -> np.ndarray:
+        return predict_batched(self.net, images, prepare=to_input)
 
     def normalisation(self) -> tuple[np.ndarray, np.ndarray]:
         return MEAN, STD
