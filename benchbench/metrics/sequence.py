@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from benchbench.core.contracts import Calibration
+from benchbench.core.camera import FPS
 from benchbench.core.frames import frame_points
 from benchbench.core.keypoints import displacement_mm
 from benchbench.core.plausibility import NONFINITE, RULES, PlausibilityConfig, RuleEngine
@@ -117,7 +117,7 @@ def frame_evaluation(frames: pd.DataFrame, th: Any = None) -> pd.DataFrame:
         rows = rows[np.argsort(frames["frame"].to_numpy()[rows], kind="stable")]
         fps = float(frames["fps"].iloc[rows[0]])
         # a sequence without a frame rate gets the one the runner's tracker got: Calibration's default
-        fps = fps if np.isfinite(fps) and fps > 0 else Calibration(mm_per_px=1.0).fps
+        fps = fps if np.isfinite(fps) and fps > 0 else FPS
         flags[rows] = replay_rules(raw[rows], times[rows], float(scale[rows[0]]), fps, config)
     evaluation = pd.DataFrame(
         {
