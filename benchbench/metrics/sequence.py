@@ -116,7 +116,7 @@ def frame_evaluation(frames: pd.DataFrame, th: Any = None) -> pd.DataFrame:
         rows = np.flatnonzero(sequence == name)
         rows = rows[np.argsort(frames["frame"].to_numpy()[rows], kind="stable")]
         fps = float(frames["fps"].iloc[rows[0]])
-        # a sequence without a frame rate gets the one the runner's tracker got: Calibration's default
+        # a sequence without a frame rate gets the one the runner's tracker got: the paper's camera's
         fps = fps if np.isfinite(fps) and fps > 0 else FPS
         flags[rows] = replay_rules(raw[rows], times[rows], float(scale[rows[0]]), fps, config)
     evaluation = pd.DataFrame(
