@@ -1,8 +1,7 @@
-"""Where benchbench keeps generated files, writing files so that no reader sees half of one, and hashing them."""
+"""Where benchbench keeps generated files, and writing files so that no reader sees half of one."""
 
 from __future__ import annotations
 
-import hashlib
 import os
 import tempfile
 from contextlib import contextmanager
@@ -17,16 +16,6 @@ def cache_dir(override: str | Path | None = None) -> Path:
     if os.environ.get("BENCHBENCH_CACHE"):
         return Path(os.environ["BENCHBENCH_CACHE"]).expanduser()
     return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache").expanduser() / "benchbench"
-
-
-
-def file_sha256(path: str | Path) -> str:
-    """Hex sha256 of a file's bytes."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for chunk in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(chunk)
-    return digest.hexdigest()
 
 
 def current_umask() -> int:
