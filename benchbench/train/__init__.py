@@ -1,1 +1,1 @@
-"""The training program (`python -m benchbench.train`): detectors and the RoI network."""
+"""The training program (`python -m benchbench.train`): detectors, the RoI network and refiners, on benchbench.training."""

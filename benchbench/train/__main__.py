@@ -1,7 +1,7 @@
-"""python -m benchbench.train: train a detector (or, with roi=..., the RoI network)."""
+"""python -m benchbench.train: train a detector (or, with roi=... or refiner=..., the RoI network or a refiner)."""
 
 import sys
 
-from benchbench.train.trainer import main
+from benchbench.train.cli import main
 
 sys.exit(main())

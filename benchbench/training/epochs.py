@@ -1,6 +1,6 @@
 """The files every training run keeps in its folder: last.pt to resume from and the best epochs.
 
-Detectors and the RoI network write them alike, in the one checkpoint format of
+Every trainer writes them through the training loop, in the one checkpoint format of
 benchbench.nn.checkpoints: weights with their CheckpointMeta, and in last.pt the optimiser,
 scheduler and training state besides.
 """

@@ -1,0 +1,182 @@
+"""Training a CNN detector: Adam with drops at milestones, shuffled augmented batches, validation every
+epoch keeping the best checkpoint by validation error (never test), resume, seeds.
+
+The objective comes from the detector class (benchbench.training.objectives): integral L1 loss on
+normalised coordinates, heatmap cross-entropy against Gaussian targets, or BlazePose's two stages.
+"""
+
+from __future__ import annotations
+
+import shlex
+import sys
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar, Sequence
+
+import numpy as np
+import torch
+from torch import nn
+
+from benchbench.core.keypoints import CROP_SIZE
+from benchbench.core.registry import get_plugin_class
+from benchbench.data.augment import AugmentConfig, Augmenter, PaperAugmentation
+from benchbench.metrics.bins import point_metrics
+from benchbench.nn.checkpoints import CheckpointMeta, load_into
+from benchbench.nn.cpu import training_bf16
+from benchbench.nn.detector import TorchPointDetector, trained_dir
+from benchbench.training.batches import as_batch, epoch_batches
+from benchbench.training.epochs import read_resume
+from benchbench.training.loop import MEAN_X_ERROR, Run, Stage, train_loop
+from benchbench.training.objectives import LossOptions, ObjectiveStage, objective_of, set_trainable
+from benchbench.training.options import RunOptions
+from benchbench.training.overrides import Group, parse_overrides, plugin_group
+from benchbench.training.profiles import PROFILES, TrainProfile
+from benchbench.training.schedule import DecaySchedule, StepDecay
+from benchbench.training.splits import Split, joint_fingerprint, load_split
+
+PROGRAM = "benchbench.train"
+
+def trainable(name: str) -> bool:
+    """Whether detector `name` is a CNN the trainer can train."""
+    cls = get_plugin_class("detector", name)
+    return isinstance(cls, type) and issubclass(cls, TorchPointDetector)
+
+
+def profile_node(name: str) -> TrainProfile:
+    """A copy of the profile `name`."""
+    return TrainProfile(**asdict(PROFILES[name]))
+
+
+@dataclass
+class DetectorTrainConfig(RunOptions):
+    """Trains a CNN detector on a dataset's train split, validating on its val split every epoch; writes
+    <out>/best.pt (best validation x-error), best_<stage>.pt and last.pt (resume)."""
+
+    GROUPS: ClassVar[dict[str, Group]] = {
+        "detector": plugin_group("detector", "lightpointnet", trainable),
+        "dataset": plugin_group("dataset", "synthetic_stills"),
+        "profile": Group("full", profile_node, lambda: list(PROFILES)),
+    }
+    detector: Any = None
+    """The detector to train; its options as detector.KEY=VALUE."""
+    dataset: Any = None
+    """The dataset of 256×256 crops with points (dataset=labelme dataset.root=DIR for labelled images)."""
+    profile: TrainProfile = field(default_factory=TrainProfile)
+    """How long and how hard to train (the presets below); each key as profile.KEY=VALUE."""
+    augment: AugmentConfig = field(default_factory=PaperAugmentation)
+    """Training augmentation from the corruption plugins (augment.entries=[]: clean training)."""
+    out: str = ""
+    """Checkpoint folder; empty: <cache>/train/<detector> (where the detector looks for weights)."""
+    init: str = ""
+    """Start from this checkpoint's weights (the shipped ones, say) with a fresh optimiser and
+    schedule; a network of another class or input shape is refused, except the class a network
+    grows from (a LightPointNet checkpoint for lightpointnet_skip). Ignored when resuming."""
+    bf16: bool = True
+    """bfloat16 autocast for forward and backward where the CPU has bf16 kernels (AVX-512 BF16 / AMX): faster
+    there; elsewhere training runs in fp32 and says so."""
+    channels_last: bool = True
+    """NHWC memory layout of the batches (faster convolutions on CPU)."""
+    workers: int = 1
+    """Background processes preparing augmented batches (0: augment in the training process)."""
+    sigma: float = 2.0
+    """Gaussian heatmap target width in heatmap cells (heatmap objectives and the regulariser)."""
+    heatmap_weight: float = 1.0
+    """Integral objectives: weight of the KL term pulling each softmax heatmap towards a Gaussian
+    at the true point (0: the plain integral L1 loss)."""
+
+
+def detector_config(args: Sequence[str]) -> DetectorTrainConfig:
+    """The training config of command-line overrides (detector=NAME profile=NAME KEY=VALUE ...)."""
+    return parse_overrides(DetectorTrainConfig, args, DetectorTrainConfig.GROUPS)
+
+
+def predict_split(net: nn.Module, stage: ObjectiveStage, split: Split, batch_size: int, channels_last: bool) -> np.ndarray:
+    """Points of every image of a split, in eval mode and fp32 (as the detector runs)."""
+    net.eval()
+    out = []
+    with torch.inference_mode():
+        for start in range(0, len(split.images), batch_size):
+            x = as_batch(split.images[start : start + batch_size], channels_last)
+            out.append(stage.predict(net, x).float().numpy())
+    return np.concatenate(out)
+
+
+def summary(metrics: dict[str, float]) -> str:
+    """An epoch's validation figures: mean x-error, share within 0-1 px, misses."""
+    return (f"val x-error {metrics[MEAN_X_ERROR.metric]:.2f} px, 0-1 px {metrics['bin_0_1.mean3']:.1%}, "
+            f"miss {metrics['bin_gt_20.mean3']:.1%}")
+
+
+def train(config: DetectorTrainConfig, command: str = "") -> Path:
+    """Train the configured detector; returns the path of its best checkpoint."""
+    if config.threads:
+        torch.set_num_threads(config.threads)
+    name = config.detector.name
+    cls = get_plugin_class("detector", name)
+    if not trainable(name):
+        raise SystemExit(f"{PROGRAM}: detector {name!r} is not a trainable CNN detector")
+    out = Path(config.out) if config.out else trained_dir(name)
+    out.mkdir(parents=True, exist_ok=True)
+    profile = config.profile
+
+    torch.manual_seed(config.seed)
+    net = cls.build_network(config.detector)
+    if config.channels_last:
+        net = net.to(memory_format=torch.channels_last)
+    objective = objective_of(name, cls.objective, LossOptions(sigma=config.sigma, heatmap_weight=config.heatmap_weight))
+    objective.check(net, name)
+    # the resume file is read before the data, so that a refused one fails at once
+    payload = read_resume(out, PROGRAM) if config.resume else None
+    dataset = asdict(config.dataset)
+    train_split = load_split(dataset, config.train_split, profile.train_limit)
+    val_split = load_split(dataset, config.val_split, profile.val_limit)
+    augment = Augmenter.from_config(config.augment) if config.augment.entries else None
+    if payload is None and config.init:
+        try:
+            start = load_into(net, Path(config.init).expanduser(), (3, CROP_SIZE, CROP_SIZE), grow=True)
+        except (FileNotFoundError, ValueError) as exc:  # CheckpointMismatch is a ValueError
+            raise SystemExit(f"{PROGRAM}: init={config.init}: {exc}") from exc
+        print(f"starting from {config.init} ({start.epochs} epochs of {start.plugin})", file=sys.stderr)
+
+    bf16 = training_bf16(config.bf16, PROGRAM)
+    objective_stages = objective.stages(profile)
+    total_epochs = sum(s.epochs for s in objective_stages)
+
+    def stage_of(index: int, stage: ObjectiveStage) -> Stage:
+        def loss(batch: tuple[np.ndarray, np.ndarray]) -> torch.Tensor:
+            images, keypoints = batch
+            with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+                return stage.loss(net, as_batch(images, config.channels_last), torch.from_numpy(keypoints))
+
+        def validate() -> dict[str, float]:
+            pred = predict_split(net, stage, val_split, max(16, profile.batch_size), config.channels_last)
+            return point_metrics(pred, val_split.keypoints, val_split.mm_per_px)
+
+        last = index == len(objective_stages) - 1
+        return Stage(stage.name, stage.epochs, loss, validate, lambda: set_trainable(net, stage),
+                     best_files=(f"best_{stage.name}.pt", *(["best.pt"] if last else [])),
+                     budget_s=profile.max_minutes * 60 * stage.epochs / total_epochs if total_epochs else 0.0)
+
+    data_fingerprint = joint_fingerprint(train_split.fingerprint, val_split.fingerprint)
+    decay = StepDecay(profile.lr, profile.gamma, tuple(profile.milestones))
+    run = Run(
+        program=PROGRAM, label=name, out=out, network=net, plugin=name, data_fingerprint=data_fingerprint,
+        samples=len(train_split.images), batch_size=profile.batch_size,
+        batches=lambda epoch, order, first: epoch_batches(train_split, augment, order, config.seed, epoch, config.workers),
+        optimizer=lambda params: torch.optim.Adam(params, lr=profile.lr),
+        schedule=lambda optimizer, stage, state: DecaySchedule(decay, budgeted=bool(stage.budget_s)),
+        meta=lambda epoch, metrics: CheckpointMeta(
+            plugin=name, network_class="", input_shape=(3, CROP_SIZE, CROP_SIZE), config=asdict(config.detector),
+            data_fingerprint=data_fingerprint, epochs=epoch, val_metrics=dict(metrics),
+            train={"command": command, "config": asdict(config), "objective": cls.objective}),
+        selection=MEAN_X_ERROR, summary=summary, seed=config.seed, max_steps=profile.max_steps,
+        checkpoint_s=config.checkpoint_s,
+    )
+    train_loop(run, [stage_of(i, s) for i, s in enumerate(objective_stages)], payload)
+    return out / "best.pt"
+
+
+def train_detector(name: str, profile: str = "full", overrides: Sequence[str] = ()) -> Path:
+    """Train detector `name` with a profile (and more overrides); returns its best checkpoint."""
+    args = [f"detector={name}", f"profile={profile}", *overrides]
+    return train(detector_config(args), command="python -m benchbench.train " + " ".join(map(shlex.quote, args)))
