@@ -58,7 +58,7 @@ def create(axis: str, name: str, **options: Any) -> "Plugin":
 
 def load_records(folders: str | Path | Iterable[str | Path] = "results") -> "pd.DataFrame":
     """Every run record under the given folders (or record files) as one DataFrame, one row per run."""
-    from benchbench.report.tables import load_records as load
+    from benchbench.records.table import load_records as load
 
     return load([folders] if isinstance(folders, (str, Path)) else list(folders))
 

@@ -29,9 +29,9 @@ from support.inprocess import run_once
 ])
 def test_a_value_outside_its_meaning_fails_the_run_naming_it(tmp_path: Path, overrides: list[str], said: str) -> None:
     record = run_once(tmp_path / "results", *overrides)
-    assert record["status"] == "failed"
-    assert record["error"].startswith("ConfigError: ") and said in record["error"], record["error"]
-    assert "\n" not in record["error"]
+    assert record.status == "failed"
+    assert record.error.startswith("ConfigError: ") and said in record.error, record.error
+    assert "\n" not in record.error
 
 
 def test_a_glob_matching_no_plugin_is_one_line(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:

@@ -11,6 +11,7 @@ import pytest
 
 from benchbench.core.config import build_plugin
 from benchbench.core.ranges import ConfigError
+from benchbench.records.record import RunRecord
 from support.inprocess import install_plugins, run_once
 
 SOURCE = """
@@ -56,18 +57,18 @@ def third_party(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     install_plugins(tmp_path, monkeypatch, "ranged_plugins", SOURCE, ENTRY_POINTS, distribution="ranged-plugins")
 
 
-def labelme_run(out: Path, root: Path, *overrides: str) -> dict:
+def labelme_run(out: Path, root: Path, *overrides: str) -> RunRecord:
     """One run on the hand-built LabelMe test split."""
     return run_once(out, "dataset=labelme", f"dataset.root={root}", "dataset.split=test", "detector=template_line",
                     *overrides)
 
 
-def assert_refused(record: dict, out: Path, message: str) -> None:
+def assert_refused(record: RunRecord, out: Path, message: str) -> None:
     """The run failed with exactly this one-line message, built no stage, and no record on disk claims ok."""
-    assert record["status"] == "failed"
-    assert record["error"] == f"ConfigError: {message}"
-    assert record["fingerprints"] == {}  # stopped before any plugin was built (no data read or generated)
-    assert "predictions" not in record["artifacts"]
+    assert record.status == "failed"
+    assert record.error == f"ConfigError: {message}"
+    assert record.fingerprints == {}  # stopped before any plugin was built (no data read or generated)
+    assert "predictions" not in record.artifacts
     assert all(json.loads(p.read_text())["status"] != "ok" for p in (out / "records").glob("*.json"))
 
 
@@ -108,7 +109,7 @@ def test_the_core_checks_the_severity_of_a_third_party_corruption(third_party: N
     out = tmp_path / "results"
     record = labelme_run(out, labelme_root, "corruption=tabled", "corruption.severity=9")
     assert_refused(record, out, "corruption.severity=9: expected an integer in 1..5")
-    assert labelme_run(out, labelme_root, "corruption=tabled", "corruption.severity=5")["status"] == "ok"
+    assert labelme_run(out, labelme_root, "corruption=tabled", "corruption.severity=5").status == "ok"
 
 
 def test_a_third_party_config_declares_its_own_ranges(third_party: None, labelme_root: Path, tmp_path: Path) -> None:

@@ -14,9 +14,10 @@ from hypothesis import event
 from hypothesis import strategies as st
 
 from benchbench.core.contracts import VERDICTS, TrackStep
-from benchbench.report.tables import load_records
+from benchbench.records.files import find_ok_record, read_record
+from benchbench.records.record import SCHEMA_VERSION, STATUSES, RunRecord
+from benchbench.records.table import load_records
 from benchbench.run.contracts_check import ContractViolation, check_corrupted, check_step, checked_points
-from benchbench.run.records import STATUSES, find_ok_record, read_record
 from support.fuzzing import depths, fuzz
 
 json_scalar = st.one_of(st.none(), st.booleans(), st.integers(), st.floats(), st.text(max_size=8))
@@ -49,14 +50,13 @@ def record_file(draw: st.DrawFn) -> bytes:
     return text[: draw(st.integers(0, len(text)))].encode() if draw(st.integers(0, 9)) == 0 else text.encode()
 
 
-def assert_record_shape(record: dict[str, Any]) -> None:
+def assert_record_shape(record: RunRecord) -> None:
     """What the report and the runner rely on in a record that was read."""
-    assert isinstance(record["key"], str) and record["status"] in STATUSES and record.get("schema", 1) == 1
-    assert isinstance(record["axes"], dict) and record["axes"] and all(isinstance(v, str) for v in record["axes"].values())
-    metrics = record.get("metrics", {})
-    assert isinstance(metrics, dict)
-    assert all(v is None or (isinstance(v, (int, float)) and not isinstance(v, bool)) for v in metrics.values())
-    assert isinstance(record.get("config", {}), dict) and isinstance(record.get("artifacts", {}), dict)
+    assert isinstance(record.key, str) and record.status in STATUSES and record.schema == SCHEMA_VERSION
+    assert isinstance(record.axes, dict) and record.axes and all(isinstance(v, str) for v in record.axes.values())
+    assert isinstance(record.metrics, dict)
+    assert all(v is None or (isinstance(v, (int, float)) and not isinstance(v, bool)) for v in record.metrics.values())
+    assert isinstance(record.config, dict) and isinstance(record.artifacts, dict)
 
 
 def check_record_files(files: list[bytes]) -> None:

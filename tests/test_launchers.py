@@ -13,6 +13,7 @@ from omegaconf import OmegaConf
 
 from support.venvs import run_benchbench
 
+from benchbench.records.record import RunRecord
 from benchbench.run.sweep import OUTCOME, SweepProgress, read_outcome
 
 JOBLIB = ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"]
@@ -42,7 +43,8 @@ def test_the_callback_pickles_into_a_job_whose_outcome_the_launching_copy_counts
     callback.on_multirun_start(config)
     job = pickle.loads(pickle.dumps(callback))  # what a launcher does with it for each job
     assert job.live is None and job.sweep_id == callback.sweep_id
-    for k, record in enumerate(({"status": "ok"}, {"status": "failed"})):
+    for k, status in enumerate(("ok", "failed")):
+        record = RunRecord(key=f"k{k}", status=status, axes={"tracker": "none"})
         job_return = JobReturn(status=JobStatus.COMPLETED, _return_value=record)
         job.on_job_end(OmegaConf.create({"hydra": {"runtime": {"output_dir": str(sweep_dir / str(k))}}}), job_return)
     (sweep_dir / "old").mkdir()

@@ -8,8 +8,10 @@ from pathlib import Path
 
 import pytest
 
-from benchbench.report.tables import load_records, main
-from benchbench.run.records import find_ok_record, record_path, write_record
+from benchbench.records.files import find_ok_record, record_path, write_record
+from benchbench.records.record import RunRecord
+from benchbench.records.table import load_records
+from benchbench.report.cli import main
 
 GOOD = {"key": "good", "status": "ok", "schema": 1, "axes": {"detector": "a", "tracker": "none"},
         "config": {"seed": 0}, "metrics": {"bin_0_1.mean3": 0.5}}
@@ -37,7 +39,7 @@ def plant(folder: Path, name: str, text: str) -> Path:
 @pytest.fixture
 def results(tmp_path: Path) -> Path:
     """One good record among every hostile one above and a record nested 100000 deep."""
-    write_record(record_path(tmp_path, "good"), GOOD)
+    write_record(record_path(tmp_path, "good"), RunRecord.from_json(GOOD))
     for name, (record, _) in HOSTILE.items():
         plant(tmp_path, name, json.dumps(record))
     plant(tmp_path, "deep", '{"key": "k", "status": "ok", "metrics": ' + "[" * 100000 + "]" * 100000 + "}")

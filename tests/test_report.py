@@ -5,8 +5,11 @@ import pytest
 
 from benchbench.report.cells import to_markdown
 from benchbench.report.tab5 import tab5
-from benchbench.report.tables import load_records, main, make_table
-from benchbench.run.records import record_path, write_record
+from benchbench.records.files import record_path, write_record
+from benchbench.records.record import RunRecord
+from benchbench.records.table import load_records
+from benchbench.report.cli import main
+from benchbench.report.tables import make_table
 from support.figures import assert_figure_files
 
 
@@ -21,7 +24,7 @@ def write(out, key, status="ok", detector="a", severity=1, seed=0, **metrics):
     }
     if status != "ok":
         record["error"] = "boom"
-    write_record(record_path(out, key), record)
+    write_record(record_path(out, key), RunRecord(**record))
 
 
 @pytest.fixture
@@ -173,11 +176,11 @@ def test_bins_figure_heads_the_rows_of_each_data_and_names_bars_by_the_rest(tmp_
 
 def test_tab5_keeps_runs_on_other_data_in_rows_of_their_own(tmp_path):
     for key, limit, fps in (("whole", None, 30.0), ("first64", 64, 40.0)):
-        write_record(record_path(tmp_path, key), {
-            "key": key, "status": "ok",
-            "axes": {"detector": "a", "tracker": "none", "corruption": "none", "backend": "pytorch"},
-            "config": {"limit": limit, "backend": {"name": "pytorch", "precision": "fp32"}},
-            "metrics": {"params": 10.0, "throughput_fps.b16": fps}})
+        write_record(record_path(tmp_path, key), RunRecord(
+            key=key, status="ok",
+            axes={"detector": "a", "tracker": "none", "corruption": "none", "backend": "pytorch"},
+            config={"limit": limit, "backend": {"name": "pytorch", "precision": "fp32"}},
+            metrics={"params": 10.0, "throughput_fps.b16": fps}))
     table = tab5(load_records([tmp_path]))
     assert "limit" in table.index.names and sorted(table["fps.throughput"]) == [30.0, 40.0]
     assert table["n"].tolist() == [1, 1]  # never 35 ± 7 over two data

@@ -14,8 +14,11 @@ import pandas as pd
 import pytest
 from PIL import Image
 
-from benchbench.report.tables import DEFAULT_METRICS, load_records, main, make_table
-from benchbench.run.records import read_record, record_path, write_record
+from benchbench.records.files import read_record, record_path, write_record
+from benchbench.records.record import RunRecord
+from benchbench.records.table import load_records
+from benchbench.report.cli import main
+from benchbench.report.tables import DEFAULT_METRICS, make_table
 
 REPO = Path(__file__).resolve().parents[1]
 BROWSERS = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
@@ -126,10 +129,10 @@ def report(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     shutil.copytree(REPO / "results" / "records", records)
     for k, path in enumerate(sorted(records.glob("*.json"))[:2]):
         record = read_record(path)
-        written = Path(record["artifacts"]["run_dir"])
+        written = Path(record.artifacts["run_dir"])
         assert not written.is_absolute()  # committed records name no folder of the machine they ran on
         if k == 1:
-            record["artifacts"]["run_dir"] = str(Path("/nowhere/results", written))
+            record.artifacts["run_dir"] = str(Path("/nowhere/results", written))
             write_record(path, record)
         (root / written).mkdir(parents=True)
     assert main([str(root), "--html", "--out", str(root / "report")]) == 0
@@ -153,7 +156,7 @@ def test_the_page_is_self_contained_and_links_every_record(report: tuple[Path, P
     n = [int(cell["text"]) for cell in page.column("n")]
     assert [sum(link.endswith(".json") for link in row) for row in page.row_links] == n
     linked = sorted(Path(unquote(link)).stem for row in page.row_links for link in row if link.endswith(".json"))
-    assert linked == sorted(read_record(p)["key"] for p in records.glob("*.json") if read_record(p)["status"] == "ok")
+    assert linked == sorted(read_record(p).key for p in records.glob("*.json") if read_record(p).status == "ok")
     runs = [link for row in page.row_links for link in row if link.startswith("../runs/")]
     assert len(runs) == 2 and all(run.endswith("/") for run in runs)  # the two run folders beside the records
 
@@ -176,9 +179,9 @@ def test_rows_are_set_one_table_per_data_with_only_the_keys_that_vary_in_it(repo
 
 def test_a_row_of_several_seeds_links_each_of_its_records(tmp_path: Path) -> None:
     for seed in (0, 1):
-        write_record(record_path(tmp_path, f"seed{seed}"), {
-            "key": f"seed{seed}", "status": "ok", "axes": {"detector": "a", "tracker": "none", "corruption": "none"},
-            "config": {"seed": seed}, "metrics": {"bin_0_1.P_w": 0.5 + seed / 10}})
+        write_record(record_path(tmp_path, f"seed{seed}"), RunRecord(
+            key=f"seed{seed}", status="ok", axes={"detector": "a", "tracker": "none", "corruption": "none"},
+            config={"seed": seed}, metrics={"bin_0_1.P_w": 0.5 + seed / 10}))
     assert main([str(tmp_path), "--html", "--no-figures"]) == 0
     page = Page((tmp_path / "report" / "table.html").read_text())
     assert len(page.rows) == 1 and page.column("n")[0]["text"] == "2"

@@ -13,8 +13,10 @@ import pandas as pd
 import pytest
 from PIL import Image
 
+from benchbench.records.table import load_records
+from benchbench.report.cli import main
 from benchbench.report.latex import PAGE_PT, to_latex
-from benchbench.report.tables import load_records, main, make_table
+from benchbench.report.tables import make_table
 
 REPO = Path(__file__).resolve().parents[1]
 RECORDS = REPO / "results" / "records"

@@ -3,7 +3,7 @@
 from pathlib import Path
 
 from benchbench.report.paper import PAPER_VALUES, write_paper
-from benchbench.report.tables import main
+from benchbench.report.cli import main
 
 RESULTS = Path(__file__).resolve().parents[1] / "results"
 

@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 
 from benchbench.report.reference import reference_dir, same_data
-from benchbench.report.tables import load_records
+from benchbench.records.table import load_records
 from support.venvs import run_benchbench
 
 UNSHIPPED = ("poseresnet", "blazepose")

@@ -4,7 +4,9 @@ import json
 
 import pytest
 
-from benchbench.run.records import find_ok_record, read_record, record_path, run_key, write_record
+from benchbench.records.files import find_ok_record, read_record, record_path, run_key, write_record
+from benchbench.records.record import SCHEMA_VERSION, RunRecord
+from benchbench.report.reference import reference_dir
 
 
 class Unserialisable:
@@ -26,24 +28,41 @@ AXES = {"detector": "a", "tracker": "none"}
 
 def test_write_is_atomic_and_leaves_no_temp(tmp_path):
     path = record_path(tmp_path, "k1")
-    write_record(path, {"key": "k1", "status": "ok", "axes": AXES, "metrics": {"a": 1.0}})
-    assert read_record(path)["metrics"] == {"a": 1.0}
+    write_record(path, RunRecord(key="k1", status="ok", axes=AXES, metrics={"a": 1.0}))
+    assert read_record(path).metrics == {"a": 1.0}
     # a record that fails half-way through serialisation leaves the old file untouched, no temp behind
     with pytest.raises(RuntimeError, match="half-way"):
-        write_record(path, {"key": "k1", "status": "ok", "metrics": {"a": 2.0}, "z": Unserialisable()})
-    assert read_record(path)["metrics"] == {"a": 1.0}
+        write_record(path, RunRecord(key="k1", status="ok", axes=AXES, metrics={"a": 2.0}, timings={"z": Unserialisable()}))
+    assert read_record(path).metrics == {"a": 1.0}
     assert [p.name for p in path.parent.iterdir()] == ["k1.json"]
+
+
+def test_a_record_is_written_with_its_schema_and_only_the_fields_it_has(tmp_path):
+    path = write_record(tmp_path / "r.json", RunRecord(key="k", status="failed", axes=AXES, error="boom",
+                                                       skip_reason="never written"))
+    assert json.loads(path.read_text()) == {"key": "k", "status": "failed", "axes": AXES, "error": "boom",
+                                            "schema": SCHEMA_VERSION, "config": {}, "metrics": {}, "artifacts": {}}
+    assert read_record(path) == RunRecord(key="k", status="failed", axes=AXES, error="boom")
+
+
+def test_every_reference_record_reads_back_to_its_own_json():
+    files = sorted(reference_dir().glob("*.json"))
+    assert files
+    for path in files:
+        written = json.loads(path.read_text())
+        assert written["schema"] == SCHEMA_VERSION
+        assert read_record(path).to_json() == written, path.name
 
 
 def test_status_is_checked(tmp_path):
     with pytest.raises(ValueError, match="status"):
-        write_record(tmp_path / "r.json", {"key": "k", "status": "done"})
+        write_record(tmp_path / "r.json", RunRecord(key="k", status="done", axes=AXES))
 
 
 def test_find_ok_record_only_finds_ok(tmp_path):
-    write_record(record_path(tmp_path, "good"), {"key": "good", "status": "ok", "axes": AXES})
-    write_record(record_path(tmp_path, "bad"), {"key": "bad", "status": "failed", "axes": AXES, "error": "boom"})
-    assert find_ok_record(tmp_path, "good")["key"] == "good"
+    write_record(record_path(tmp_path, "good"), RunRecord(key="good", status="ok", axes=AXES))
+    write_record(record_path(tmp_path, "bad"), RunRecord(key="bad", status="failed", axes=AXES, error="boom"))
+    assert find_ok_record(tmp_path, "good").key == "good"
     assert find_ok_record(tmp_path, "bad") is None
     assert find_ok_record(tmp_path, "missing") is None
 

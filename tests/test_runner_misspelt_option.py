@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from benchbench.core.config import register_configs
+from benchbench.run.schema import register_configs
 from benchbench.core.registry import get_plugin_class
 from benchbench.run.__main__ import check_overrides
 from support.venvs import run_benchbench

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from benchbench.records.record import RunRecord
 from support.inprocess import install_plugins, run_once
 
 SOURCE = """
@@ -35,16 +36,16 @@ def plugins(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
                     {"benchbench.detectors": {"exits": "Exits", "fixed": "Fixed"}}, distribution="exiting-plugins")
 
 
-def labelme_run(out: Path, root: Path, *overrides: str) -> dict:
+def labelme_run(out: Path, root: Path, *overrides: str) -> RunRecord:
     """One run on the hand-built LabelMe test split."""
     return run_once(out, "dataset=labelme", f"dataset.root={root}", "dataset.split=test", "tracker=none", *overrides)
 
 
 def test_a_plugins_sys_exit_is_a_failed_run_with_its_record(plugins: None, labelme_root: Path, tmp_path: Path) -> None:
     record = labelme_run(tmp_path / "results", labelme_root, "detector=exits")
-    assert record["status"] == "failed"
-    assert record["error"].startswith("SystemExit: 0")
-    assert Path(record["artifacts"]["record"]).is_file()
+    assert record.status == "failed"
+    assert record.error.startswith("SystemExit: 0")
+    assert Path(record.artifacts["record"]).is_file()
 
 
 def test_a_plugins_keyboard_interrupt_still_stops_the_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
@@ -64,10 +65,10 @@ def test_a_record_that_cannot_be_written_fails_the_run_and_prints_its_numbers(
     out.mkdir()
     (out / "records").write_text("a file where the records folder must be")
     record = labelme_run(out, labelme_root, "detector=fixed")
-    assert record["status"] == "failed"
-    assert record["error"].startswith(f"record not written under {out / 'records'}: ") and "\n" not in record["error"]
-    assert "record" not in record["artifacts"]
-    assert record["metrics"]["n_frames"] == 6  # computed, and printed as no record can hold it
+    assert record.status == "failed"
+    assert record.error.startswith(f"record not written under {out / 'records'}: ") and "\n" not in record.error
+    assert "record" not in record.artifacts
+    assert record.metrics["n_frames"] == 6  # computed, and printed as no record can hold it
     printed = capsys.readouterr().err
     assert "record not written under" in printed and '"n_frames": 6.0' in printed
 

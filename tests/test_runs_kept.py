@@ -12,9 +12,10 @@ from pathlib import Path
 
 import pytest
 
-from benchbench.report.tables import load_records
+from benchbench.records.files import record_path
+from benchbench.records.record import RunRecord
+from benchbench.records.table import load_records
 from benchbench.run.locks import lock_path
-from benchbench.run.records import record_path
 from support.inprocess import install_plugins, run_once
 
 SOURCE = """
@@ -51,7 +52,7 @@ def flaky(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
                     distribution="flaky-plugins")
 
 
-def flaky_run(out: Path, root: Path, *overrides: str) -> dict:
+def flaky_run(out: Path, root: Path, *overrides: str) -> RunRecord:
     """One run of the flaky detector on the hand-built LabelMe test split."""
     return run_once(out, "dataset=labelme", f"dataset.root={root}", "dataset.split=test", "detector=flaky", *overrides)
 
@@ -68,49 +69,49 @@ def test_a_failing_forced_rerun_keeps_the_ok_record_and_records_the_failure_besi
         flaky: None, labelme_root: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     out = tmp_path / "results"
     ok = flaky_run(out, labelme_root)
-    assert ok["status"] == "ok"
-    path = record_path(out, ok["key"])
+    assert ok.status == "ok"
+    path = record_path(out, ok.key)
     kept = path.read_text()
     monkeypatch.setenv("FLAKY_FAILS", "1")
     failed = flaky_run(out, labelme_root, "force=true")
-    assert failed["status"] == "failed" and failed["key"] == ok["key"] and "flaky broke" in failed["error"]
+    assert failed.status == "failed" and failed.key == ok.key and "flaky broke" in failed.error
     assert path.read_text() == kept
-    assert failed["kept_ok_record"] == str(path)
-    beside = Path(failed["artifacts"]["record"])
-    assert beside == path.with_name(f"{ok['key']}.failed.json")
-    assert json.loads(beside.read_text())["error"] == failed["error"]
+    assert failed.kept_ok_record == str(path)
+    beside = Path(failed.artifacts["record"])
+    assert beside == path.with_name(f"{ok.key}.failed.json")
+    assert json.loads(beside.read_text())["error"] == failed.error
     # the report reads the ok record of the key, not the failure beside it
     assert load_records([out])["status"].tolist() == ["ok"]
     # and without force the ok record still counts as done
-    assert flaky_run(out, labelme_root).get("skipped") is True
+    assert flaky_run(out, labelme_root).skipped is True
 
 
 def test_a_key_another_process_is_running_is_skipped(flaky: None, labelme_root: Path, tmp_path: Path) -> None:
     out = tmp_path / "results"
     first = flaky_run(out, labelme_root)
-    kept = record_path(out, first["key"]).read_text()
-    holder = hold_lock(out, first["key"])
+    kept = record_path(out, first.key).read_text()
+    holder = hold_lock(out, first.key)
     try:
         busy = flaky_run(out, labelme_root, "force=true")
     finally:
         holder.communicate("")
-    assert busy["status"] == "skipped" and busy["skipped"] is True
-    assert busy["skip_reason"] == f"another process (pid {holder.pid}) is running this key (lock {lock_path(out, first['key'])})"
-    assert record_path(out, first["key"]).read_text() == kept
+    assert busy.status == "skipped" and busy.skipped is True
+    assert busy.skip_reason == f"another process (pid {holder.pid}) is running this key (lock {lock_path(out, first.key)})"
+    assert record_path(out, first.key).read_text() == kept
     # released: the forced rerun runs
     again = flaky_run(out, labelme_root, "force=true")
-    assert again["status"] == "ok" and again["finished"] != first["finished"]
+    assert again.status == "ok" and again.finished != first.finished
 
 
 def test_the_lock_of_a_killed_process_is_taken_over(flaky: None, labelme_root: Path, tmp_path: Path) -> None:
     out = tmp_path / "results"
     first = flaky_run(out, labelme_root)
-    holder = hold_lock(out, first["key"])
+    holder = hold_lock(out, first.key)
     os.kill(holder.pid, signal.SIGKILL)
     holder.wait()
-    assert lock_path(out, first["key"]).read_text().strip() == str(holder.pid)  # the dead holder's file is left
+    assert lock_path(out, first.key).read_text().strip() == str(holder.pid)  # the dead holder's file is left
     again = flaky_run(out, labelme_root, "force=true")
-    assert again["status"] == "ok" and not again.get("skipped")
+    assert again.status == "ok" and not again.skipped
 
 
 @pytest.mark.slow

@@ -13,7 +13,7 @@ import pytest
 from benchbench.core.config import build_plugin
 from benchbench.plots.__main__ import main, tracker_label
 from benchbench.plots.trajectory import TrackedRun, corner_intervals, plot_trajectory
-from benchbench.plots.video import VERDICT_COLOURS, draw_tracked_frame, write_tracked_video
+from benchbench.visual.tracked import VERDICT_COLOURS, draw_tracked_frame, write_tracked_video
 from support.figures import assert_figure_files
 from support.planted_trajectories import plant, frames_table
 

@@ -1,132 +1,20 @@
-"""Hydra configuration: the run schema and every plugin's defaults in the ConfigStore."""
+"""Plugin configs: a config node typed by its plugin's Config, checked against its ranges, and the plugin built."""
 
 from __future__ import annotations
 
 import dataclasses
-import sys
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Iterable
 
-from hydra.core.config_store import ConfigStore
-from omegaconf import MISSING, DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf
 
 from benchbench.core.contracts import Plugin
-from benchbench.core.ranges import ConfigProblem, at_least, between, found, positive, raise_if_any
-from benchbench.core.registry import AXES, LoadedPlugin, PluginError, load_plugins
+from benchbench.core.ranges import ConfigProblem, raise_if_any
+from benchbench.core.registry import PluginError
 
 
 MAX_BATCH = 4096
 """The most images of one detector call (batch_size, speed.batch): far beyond a CPU's or GPU's useful batch, so
 that a value that would need terabytes fails before the run, not at its end."""
-
-
-@dataclass
-class OutputConfig:
-    """Where a run writes and what extra files it produces."""
-
-    dir: str = "results"
-    """Records go to <dir>/records/<key>.json, per-run folders to <dir>/runs/."""
-    video: bool = False
-    """Also write a video of the RoI with the tracked points drawn (sequences)."""
-    summary: bool = True
-    """Print a summary table at the end of the run."""
-
-
-@dataclass
-class SpeedConfig:
-    """How the run measures the speed of its detector."""
-
-    enabled: bool | None = None
-    """Unset: measured in a run over the whole dataset, not in one with limit= (a quick look); true or false:
-    always or never."""
-    warmup: int = 5
-    """Untimed calls before timing, of the speed measurement and (at batch 1) of the pipeline's predictor."""
-    repeats: int = 30
-    batch: int = 16
-    budget_s: float = 20.0
-    """At most this many seconds of timed calls for the latency, and as many for the throughput."""
-
-    def check(self) -> list[ConfigProblem]:
-        """Counts and a budget the measurement can work with."""
-        return found(at_least("warmup", self.warmup, 0, integer=True), at_least("repeats", self.repeats, 1, integer=True),
-                     between("batch", self.batch, 1, MAX_BATCH, integer=True), positive("budget_s", self.budget_s))
-
-    def wanted(self, limit: int | None) -> bool:
-        """Whether a run with this limit measures speed."""
-        return self.enabled if self.enabled is not None else not limit
-
-
-@dataclass
-class RunSchema:
-    """Top-level keys of a run; each axis holds the chosen plugin's config (its `name` and options)."""
-
-    dataset: Any = MISSING
-    corruption: Any = MISSING
-    roi: Any = MISSING
-    detector: Any = MISSING
-    refiner: Any = MISSING
-    backend: Any = MISSING
-    tracker: Any = MISSING
-
-    seed: int = 0
-    force: bool = False
-    """Rerun even if an ok record with the same key exists."""
-    batch_size: int = 16
-    """Stills per detector call; the frames of a sequence go one at a time (batch 1), as a camera delivers them."""
-    limit: int | None = None
-    """Use only the first N samples of the dataset (quick looks, tests)."""
-    output: OutputConfig = field(default_factory=OutputConfig)
-    speed: SpeedConfig = field(default_factory=SpeedConfig)
-
-
-def plugin_node(loaded: LoadedPlugin) -> DictConfig:
-    """A plugin's defaults as a typed config node with its entry-point name filled in."""
-    assert loaded.cls is not None
-    node = OmegaConf.structured(loaded.cls.Config)
-    node.name = loaded.ref.name
-    return node
-
-
-def register_configs(warn: bool = True) -> list[LoadedPlugin]:
-    """Store the run schema and the defaults of every loadable plugin in Hydra's ConfigStore."""
-    store = ConfigStore.instance()
-    store.store(name="benchbench_schema", node=RunSchema)
-    loaded = load_plugins()
-    for plugin in loaded:
-        if plugin.cls is not None:
-            try:
-                store.store(group=plugin.ref.axis, name=plugin.ref.name, node=plugin_node(plugin))
-            except Exception as exc:  # omegaconf's errors of a Config it cannot type: that plugin is broken, not the run
-                plugin.cls, plugin.error = None, f"its Config is not a valid config ({type(exc).__name__}: {first_line(exc)})"
-        if plugin.cls is None and warn:
-            print(f"benchbench: {plugin.ref.describe()} failed to load: {plugin.error}", file=sys.stderr)
-    return loaded
-
-
-def first_line(exc: BaseException) -> str:
-    """The first line of an exception's message (omegaconf's run on with full_key and object_type lines)."""
-    return (str(exc).strip().splitlines() or [""])[0]
-
-
-def run_option_problems(cfg: DictConfig) -> list[ConfigProblem]:
-    """The run's own options outside their ranges (seed, batch_size, limit, speed.*)."""
-    speed = OmegaConf.to_object(cfg.speed)
-    assert isinstance(speed, SpeedConfig)
-    return found(
-        at_least("seed", cfg.seed, 0, integer=True),
-        between("batch_size", cfg.batch_size, 1, MAX_BATCH, integer=True),
-        None if cfg.limit is None else at_least("limit", cfg.limit, 1, integer=True),
-    ) + [p.under("speed") for p in speed.check()]
-
-
-def check_run_config(cfg: DictConfig, axes: Iterable[str]) -> None:
-    """Raise one ConfigError naming every value of a run's config out of its range, before anything is built."""
-    problems = run_option_problems(cfg)
-    for axis in axes:
-        problems.extend(unknown_options(axis, cfg[axis]))
-        problems.extend(config_problems(axis, typed_config(axis, cfg[axis])))
-    raise_if_any(problems)
 
 
 def unknown_options(axis: str, node: DictConfig) -> list[ConfigProblem]:
@@ -202,25 +90,3 @@ def unknown_option_message(axis: str, names: Iterable[str], option: str) -> str 
         if option not in fields:
             return f"{axis} {name!r} has no option {option!r}; its options: {', '.join(fields)}"
     return None
-
-
-def default_choices(conf_dir: Path, experiment: str | None = None) -> dict[str, list[str]]:
-    """The plugins each axis runs where the command line names none: the experiment preset's (its overrides
-    and its sweep), else those of config.yaml's defaults list."""
-    choices: dict[str, list[str]] = {}
-    files = [conf_dir / "config.yaml"]
-    if experiment and (conf_dir / "experiment" / f"{experiment}.yaml").is_file():
-        files.append(conf_dir / "experiment" / f"{experiment}.yaml")
-    for path in files:
-        node = OmegaConf.load(path)
-        for entry in node.get("defaults", []):
-            if isinstance(entry, DictConfig):
-                for key, value in entry.items():
-                    axis = str(key).removeprefix("override ").removeprefix("/")
-                    if axis in AXES and value is not None:
-                        choices[axis] = [str(value)]
-        sweep = OmegaConf.select(node, "hydra.sweeper.params", default=None) or {}
-        for axis, values in sweep.items():
-            if axis in AXES:
-                choices[str(axis)] = [v.strip() for v in str(values).split(",")]
-    return choices

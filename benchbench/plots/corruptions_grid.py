@@ -9,9 +9,7 @@ import numpy as np
 
 from benchbench.core.config import build_plugin
 from benchbench.core.contracts import Corruption
-from benchbench.core.keypoints import POINT_COLOURS
-
-"""RGB of the P_w, P_r1, P_r2 markers."""
+from benchbench.visual.points import draw_points
 
 
 def corrupted_tiles(
@@ -28,13 +26,9 @@ def corrupted_tiles(
 
 def tile(image: np.ndarray, keypoints: np.ndarray | None, cell: int, label: str) -> np.ndarray:
     """The image scaled to cell×cell with its keypoints marked (if given) and a label."""
-    scale = cell / max(image.shape[:2])
     out = cv2.resize(image, (cell, cell), interpolation=cv2.INTER_AREA)
-    if keypoints is not None:
-        for (x, y), colour in zip(keypoints, POINT_COLOURS):
-            if np.isfinite(x) and np.isfinite(y):
-                centre = (int(round((x + 0.5) * scale - 0.5)), int(round((y + 0.5) * scale - 0.5)))
-                cv2.drawMarker(out, centre, colour, cv2.MARKER_CROSS, max(7, cell // 14), 2)
+    size = max(7, cell // 14)
+    draw_points(out, keypoints, cell / max(image.shape[:2]), radii=(size,) * 3, thickness=(2,) * 3, cross=True)
     caption(out, label)
     return out
 

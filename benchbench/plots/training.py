@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from benchbench.nn.safe_load import load_weights_only  # noqa: E402
-from benchbench.plots.save import save_figure  # noqa: E402
+from benchbench.visual.figures import save_figure  # noqa: E402
 
 
 def training_history(path: str | Path) -> list[dict[str, Any]]:

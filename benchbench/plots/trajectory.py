@@ -13,7 +13,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from benchbench.metrics.sequence import displacements, text_column  # noqa: E402
-from benchbench.plots.save import save_figure  # noqa: E402
+from benchbench.visual.figures import save_figure  # noqa: E402
 
 RAW_COLOUR = "tab:red"
 GT_COLOUR = "black"

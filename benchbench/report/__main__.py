@@ -2,6 +2,6 @@
 
 import sys
 
-from benchbench.report.tables import main
+from benchbench.report.cli import main
 
 sys.exit(main())

@@ -2,17 +2,22 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import pandas as pd
+from tqdm import tqdm
 
 from benchbench.metrics.bins import BIN_NAMES
-from benchbench.plots.save import save_figure
 from benchbench.report.blocks import constant_keys, index_frame, is_data_key, varying_keys
+from benchbench.report.tables import make_table
 from benchbench.report.text import MISSING
+from benchbench.visual.figures import save_figure
 
 BIN_LABELS: tuple[str, ...] = ("0–1 px", "1–5 px", "5–20 px", "miss (> 20 px)")
 BIN_COLOURS: tuple[str, ...] = ("#2b8a3e", "#74b816", "#f59f00", "#e03131")
+FIGURE_POINTS: tuple[str, ...] = ("mean3", "P_w", "P_r1")
+"""The points (and their mean) that get an error-bin figure each."""
 
 
 def bin_columns(point: str) -> list[str]:
@@ -78,4 +83,13 @@ def bins_figure(table: pd.DataFrame, point: str, path: Path) -> list[Path]:
     fig.tight_layout()
     written = save_figure(fig, path)
     plt.close(fig)
+    return written
+
+
+def write_bins_figures(frame: pd.DataFrame, by: list[str] | None, stem: Path, progress: bool = False) -> list[Path]:
+    """The error-bin figure of each of FIGURE_POINTS over the rows of `make_table(frame, by)`, at <stem>_<point>.*;
+    with `progress`, a bar on stderr counts them."""
+    written: list[Path] = []
+    for point in tqdm(FIGURE_POINTS, desc="drawing figures", unit="figure", disable=not progress, file=sys.stderr):
+        written.extend(bins_figure(make_table(frame, by, bin_columns(point)), point, stem.with_name(f"{stem.name}_{point}")))
     return written

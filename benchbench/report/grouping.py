@@ -12,8 +12,6 @@ NO_EFFECT: tuple[str, ...] = ("cfg.force", "cfg.output.", "cfg.dataset.cache_dir
 STD = " (std)"
 """Suffix of the column holding a metric's standard deviation over the seeds of a row."""
 SAMPLE_METRICS: tuple[str, ...] = ("n_samples", "n_frames")
-RECORD = "record"
-"""Column of the records DataFrame holding the file each record was read from."""
 RECORDS = "records"
 """Column a table gets on request: per row, the files of the records it averages."""
 

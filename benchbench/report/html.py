@@ -23,10 +23,10 @@ from urllib.parse import quote
 
 import pandas as pd
 
+from benchbench.records.files import read_record
 from benchbench.report.blocks import block_labels, is_data_key
 from benchbench.report.cells import MISSING, Cells, format_cells
 from benchbench.report.columns import column_spec
-from benchbench.run.records import read_record
 
 STYLE = """
 body { font: 14px/1.4 system-ui, sans-serif; margin: 1em 1.5em; color: #222; }
@@ -138,7 +138,7 @@ def run_folder(record_file: Path) -> Path | None:
     Runs are written to <output.dir>/runs/... and records to <output.dir>/records (conf/config.yaml),
     so a results folder that was moved or copied keeps its runs beside its records; None if neither exists.
     """
-    written = read_record(record_file).get("artifacts", {}).get("run_dir")
+    written = read_record(record_file).artifacts.get("run_dir")
     if not written:
         return None
     # a relative path is relative to the results folder (output.dir) that holds records/

@@ -15,13 +15,15 @@ from typing import Any, Callable
 import pandas as pd
 from tqdm import tqdm
 
+from benchbench.records.table import load_records
 from benchbench.report.blocks import is_data_key
 from benchbench.report.cells import MISSING, key_text
 from benchbench.report.columns import VARIANT
 from benchbench.report.grouping import config_columns, hashable
 from benchbench.report.tab5 import FPS_METRICS, precision_changes, tab5
-from benchbench.report.figures import bin_columns, bins_figure
-from benchbench.report.tables import load_records, make_table, tab4, write_tables
+from benchbench.report.figures import bin_columns, write_bins_figures
+from benchbench.report.table_files import write_tables
+from benchbench.report.tables import make_table, tab4
 
 PAPER_VALUES: dict[str, dict[str, Any]] = {
     "fig9.lightpointnet.bin_0_1.P_w": {"value": "≈ 70%", "where": "Fig. 9"},
@@ -169,8 +171,7 @@ def _bins(summary: Summary, frame: pd.DataFrame, figure: str, corruption: str, o
     written = write_tables(table, out, f"{stem}_bins", caption=f"{figure}: share of x-errors in each bin on the "
                            "synthetic test stills.")
     if figures:
-        for point in ("mean3", "P_w", "P_r1"):
-            written += bins_figure(make_table(data, None, bin_columns(point)), point, out / f"{stem}_bins_{point}")
+        written += write_bins_figures(data, None, out / f"{stem}_bins")
     summary.section(title, written)
     names = list(table.index.names)
     detector = names.index("detector")

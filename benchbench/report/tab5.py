@@ -1,6 +1,6 @@
 """Tab. 5 of the paper from run records: complexity and speed per detector and backend, and precision changes.
 
-Both functions take the records DataFrame of `benchbench.report.tables.load_records` (axes as columns,
+Both functions take the records DataFrame of `benchbench.records.table.load_records` (axes as columns,
 config options as cfg.<axis>.<option>, metrics by their record names).
 """
 
@@ -8,9 +8,10 @@ from __future__ import annotations
 
 import pandas as pd
 
+from benchbench.records.table import RECORD
 from benchbench.report.cells import MISSING
 from benchbench.report.blocks import is_data_key
-from benchbench.report.grouping import RECORD, RECORDS, aggregate, config_columns, honest_by, row_statuses, row_values
+from benchbench.report.grouping import RECORDS, aggregate, config_columns, honest_by, row_statuses, row_values
 
 FPS_METRICS: dict[str, str] = {
     "throughput": "throughput_fps.b16",

@@ -14,11 +14,12 @@ from pathlib import Path
 import pandas as pd
 
 from benchbench.core.registry import PluginError, get_plugin_class
+from benchbench.records.table import load_records
 from benchbench.report.blocks import is_data_key, varying_keys
 from benchbench.report.cells import MISSING, key_text, to_markdown
 from benchbench.report.paper import records_folders, speed_runs
 from benchbench.report.tab5 import tab5
-from benchbench.report.tables import load_records, make_table
+from benchbench.report.tables import make_table
 
 ACCURACY: tuple[str, ...] = ("bin_0_1.P_w", "bin_0_1.P_r1", "bin_0_1.mean3", "bin_gt_20.mean3", "disp_gain.raw",
                              "disp_rmse_mm.raw")

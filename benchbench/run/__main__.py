@@ -9,8 +9,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from benchbench.core.config import register_configs
 from benchbench.core.registry import AXES, LoadedPlugin, PluginError, unknown_name_message
+from benchbench.run.schema import register_configs
 
 CONF_DIR = Path(importlib.import_module("benchbench_conf").__file__).resolve().parent
 """conf/ of the project, installed as the package benchbench_conf."""
@@ -106,7 +106,8 @@ def check_overrides(overrides: list[str], loaded: list[LoadedPlugin]) -> str | N
 
 def misspelt_option(parsed: list[Any], explicit: dict[str, list[str]]) -> str | None:
     """One line naming the options of a chosen plugin that an AXIS.OPTION=VALUE override misspells, else None."""
-    from benchbench.core.config import default_choices, unknown_option_message
+    from benchbench.core.config import unknown_option_message
+    from benchbench.run.schema import default_choices
 
     experiment = next((o.value() for o in parsed if o.key_or_group == "experiment"), None)
     choices = {**default_choices(CONF_DIR, experiment if isinstance(experiment, str) else None), **explicit}
@@ -167,14 +168,15 @@ def main() -> int:
     from hydra.core.hydra_config import HydraConfig
     from omegaconf import DictConfig
 
+    from benchbench.records.record import RunRecord
     from benchbench.run.runner import run
     from benchbench.run.summary import format_summary
     from benchbench.run.sweep import ENDED
 
     @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
-    def task(cfg: DictConfig) -> dict[str, Any]:
+    def task(cfg: DictConfig) -> RunRecord:
         record = run(cfg, Path(HydraConfig.get().runtime.output_dir))
-        statuses.append(record.get("status", "failed"))
+        statuses.append(record.status)
         if cfg.output.summary:  # logged: to the console and the run folder's benchbench.log
             logging.getLogger("benchbench.run").info(format_summary(record))
         return record

@@ -45,11 +45,11 @@ from benchbench.core.contracts import (
     Tracker,
     TrackStep,
 )
-from benchbench.core.frames import frame_points, points_to_columns
+from benchbench.core.frames import frame_points, frame_row
 from benchbench.core.keypoints import crop_offset
 from benchbench.core.images import I420Frame
-from benchbench.plots.video import write_tracked_video
 from benchbench.data.values import name_problem
+from benchbench.visual.tracked import write_tracked_video
 from benchbench.run.contracts_check import ContractViolation, check_step, checked_points
 
 PIPELINE_STAGES: tuple[str, ...] = ("read", "crop", "preprocess", "infer", "track")
@@ -364,25 +364,3 @@ def crop_sample(sample: Sample, roi: RoiLocator) -> tuple[Sample, Box]:
         raise ValueError(f"RoI box {(x, y, w, h)} of {sample.meta.source} lies outside the {width}×{height} frame")
     keypoints = None if sample.keypoints is None else crop_offset(sample.keypoints, (x, y))
     return Sample(image=crop_image(sample.image, (x, y, w, h)), keypoints=keypoints, meta=sample.meta), (x, y, w, h)
-
-
-def frame_row(sample: Sample, box: Box | None, raw: np.ndarray, step: TrackStep) -> dict[str, Any]:
-    """One row of the predictions table."""
-    meta = sample.meta
-    row: dict[str, Any] = {
-        "source": meta.source,
-        "sequence": meta.sequence or "",
-        "frame": meta.frame,
-        "time_s": meta.time_s,
-        "fps": meta.fps if meta.fps is not None else float("nan"),
-        "mm_per_px": meta.mm_per_px,
-        "corner_case": meta.corner_case or "",
-        "group": meta.group or "",
-    }
-    row.update(zip(("roi_x", "roi_y", "roi_w", "roi_h"), box or (0, 0, 0, 0)))
-    row.update(points_to_columns("gt", sample.keypoints))
-    row.update(points_to_columns("raw", raw))
-    row.update(points_to_columns("pred", step.points))
-    row["verdict"] = step.verdict
-    row["fired_rules"] = ";".join(step.fired_rules)
-    return row

@@ -11,14 +11,14 @@ from dataclasses import dataclass
 from functools import cached_property
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any, Callable, Iterable, Iterator
+from typing import Callable, Iterable, Iterator
 
 import numpy as np
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
-from benchbench.core.config import SpeedConfig, build_plugin, check_run_config
+from benchbench.core.config import build_plugin
 from benchbench.core.contracts import (
     Backend,
     BackendUnavailable,
@@ -33,7 +33,7 @@ from benchbench.core.contracts import (
     Sample,
     Tracker,
 )
-from benchbench.core.frames import frame_points, full_frame_columns
+from benchbench.core.frames import ROI_COLUMNS, frame_points, with_full_frame_columns
 from benchbench.core.keypoints import CROP_SIZE
 from benchbench.core.registry import PIPELINE_AXES, find_plugin
 from benchbench.metrics.bins import nan_points, point_metrics
@@ -41,11 +41,14 @@ from benchbench.metrics.roi import roi_hit_rate
 from benchbench.metrics.sequence import sequence_metrics
 from benchbench.metrics.stills import stills_metrics
 from benchbench.nn.complexity import pipeline_complexity
+from benchbench.records.files import find_ok_record, records_dir, run_key, store_record
+from benchbench.records.record import SKIPPED, RunRecord
 from benchbench.run.contracts_check import check_corrupted
 from benchbench.run.label_check import wheel_point_warning
 from benchbench.run.locks import KeyBusy, key_lock
 from benchbench.run.pipeline import Loop, WorldTime
-from benchbench.run.records import environment, find_ok_record, records_dir, run_key, store_record
+from benchbench.run.schema import SpeedConfig, check_run_config
+from benchbench.run.environment import environment
 from benchbench.run.speed import measure_speed
 
 
@@ -91,19 +94,18 @@ def build_detector(config: DictConfig) -> Detector:
         return build_plugin("detector", {**OmegaConf.to_container(config, resolve=True), "weights": str(weights)})
 
 
-def run(cfg: DictConfig, run_dir: Path) -> dict[str, Any]:
+def run(cfg: DictConfig, run_dir: Path) -> RunRecord:
     """Run one configuration and write its record; returns the record (also for skipped runs)."""
     config = OmegaConf.to_container(cfg, resolve=True)
     assert isinstance(config, dict)
-    started = datetime.now(timezone.utc)
-    record: dict[str, Any] = {
-        "schema": 1,
-        "axes": {axis: config[axis]["name"] for axis in PIPELINE_AXES},
-        "config": config,
-        "started": started.isoformat(),
-        "artifacts": {"run_dir": artifact_path(run_dir, cfg.output.dir)},
-        "metrics": {},
-    }
+    record = RunRecord(
+        key="",  # known once the stages give their fingerprints
+        status="failed",  # until it finishes
+        axes={axis: config[axis]["name"] for axis in PIPELINE_AXES},
+        config=config,
+        started=datetime.now(timezone.utc).isoformat(),
+        artifacts={"run_dir": artifact_path(run_dir, cfg.output.dir)},
+    )
     fingerprints: dict[str, str] = {}
     # the key's lock is held from the check for an ok record to the write of this run's record, so
     # that two processes never both run one key
@@ -113,34 +115,36 @@ def run(cfg: DictConfig, run_dir: Path) -> dict[str, Any]:
             stages = build_stages(cfg)
             warning = wheel_point_warning(stages.detector, stages.dataset)
             if warning:
-                record["warnings"] = [warning]
+                record.warnings = [warning]
             fingerprints = stages.fingerprints()
-            record["key"] = run_key(config, fingerprints)
-            held.enter_context(key_lock(cfg.output.dir, record["key"]))
-            existing = None if cfg.force else find_ok_record(cfg.output.dir, record["key"])
+            record.key = run_key(config, fingerprints)
+            held.enter_context(key_lock(cfg.output.dir, record.key))
+            existing = None if cfg.force else find_ok_record(cfg.output.dir, record.key)
             if existing is not None:
-                existing["skipped"] = True
+                existing.skip_reason = "ok record exists; force=true reruns"
                 return existing
-            record["metrics"], record["timings"], frames = evaluate(stages, cfg, run_dir)
+            record.metrics, record.timings, frames = evaluate(stages, cfg, run_dir)
             predictions = run_dir / "predictions.csv"
             frames.to_csv(predictions, index=False)
-            record["artifacts"]["predictions"] = artifact_path(predictions, cfg.output.dir)
-            record["status"] = "ok"
+            record.artifacts["predictions"] = artifact_path(predictions, cfg.output.dir)
+            record.status = "ok"
         except KeyBusy as exc:
-            return {**record, "status": "skipped", "skipped": True, "skip_reason": str(exc)}
+            record.status, record.skip_reason = SKIPPED, str(exc)
+            return record
         except (BackendUnavailable, MissingWeights) as exc:  # not a fault of the run: the message says what it needs
-            record.update(status="unavailable", error=str(exc))
+            record.status, record.error = "unavailable", str(exc)
         except KeyboardInterrupt:
             raise
         # BaseException: a plugin's sys.exit() or other non-Exception escape is its run's failure, not the sweep's end
         except BaseException as exc:  # a failing run is recorded, so that a sweep goes on
-            record.update(status="failed", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
-        record.setdefault("key", run_key(config, fingerprints))
+            record.status, record.error = "failed", f"{type(exc).__name__}: {exc}"
+            record.traceback = traceback.format_exc()
+        record.key = record.key or run_key(config, fingerprints)
         # Collected once, here, for runs that ran or failed: a skipped one returned above without paying
         # for the `git` subprocess.
-        record["environment"] = environment()
-        record["fingerprints"] = fingerprints
-        record["finished"] = datetime.now(timezone.utc).isoformat()
+        record.environment = environment()
+        record.fingerprints = fingerprints
+        record.finished = datetime.now(timezone.utc).isoformat()
         keep_record(cfg.output.dir, record)
     return record
 
@@ -154,16 +158,16 @@ def artifact_path(path: Path, output_dir: str) -> str:
         return str(path)
 
 
-def keep_record(output_dir: str, record: dict[str, Any]) -> None:
+def keep_record(output_dir: str, record: RunRecord) -> None:
     """Write a finished run's record; where it cannot be written, the run is failed and its numbers printed."""
     try:
-        record["artifacts"]["record"] = str(store_record(output_dir, record))
+        record.artifacts["record"] = str(store_record(output_dir, record))
     except OSError as exc:
         # the numbers were computed: they go to stderr rather than being lost with the record
         unwritten = f"record not written under {records_dir(output_dir)}: {type(exc).__name__}: {exc}"
-        record.update(status="failed", error="; ".join(filter(None, [record.get("error"), unwritten])))
-        print(f"benchbench: {record['error']}; the run's metrics: "
-              f"{json.dumps(record['metrics'], sort_keys=True, default=str)}", file=sys.stderr)
+        record.status, record.error = "failed", "; ".join(filter(None, [record.error, unwritten]))
+        print(f"benchbench: {record.error}; the run's metrics: "
+              f"{json.dumps(record.metrics, sort_keys=True, default=str)}", file=sys.stderr)
 
 
 def evaluate(stages: Stages, cfg: DictConfig, run_dir: Path) -> tuple[dict[str, float], dict[str, float], pd.DataFrame]:
@@ -194,8 +198,7 @@ def evaluate(stages: Stages, cfg: DictConfig, run_dir: Path) -> tuple[dict[str, 
         rows = loop.run(corrupted, world, progress=bar.update)
     if not rows:
         raise ValueError(f"dataset {stages.dataset.config.name!r} yielded no samples")
-    frames = pd.DataFrame(rows)
-    frames = pd.concat([frames] + [full_frame_columns(frames, p) for p in ("gt", "raw", "pred")], axis=1)
+    frames = with_full_frame_columns(pd.DataFrame(rows))
     metrics = frame_metrics(frames)
     metrics.update(pipeline_complexity(stages.detector, stages.refiner))
     metrics.update(loop.clock.figures())
@@ -244,7 +247,7 @@ def frame_metrics(frames: pd.DataFrame) -> dict[str, float]:
         metrics.update(point_metrics(frame_points(labelled, "pred"), frame_points(labelled, "gt"), labelled["mm_per_px"].to_numpy()))
         cropped = labelled[labelled["roi_w"] > 0]
         if len(cropped):
-            boxes = cropped[["roi_x", "roi_y", "roi_w", "roi_h"]].to_numpy()
+            boxes = cropped[list(ROI_COLUMNS)].to_numpy()
             metrics["roi_hit_rate"] = roi_hit_rate(frame_points(cropped, "gt", full_frame=True), boxes)
     metrics["n_frames"] = float(len(frames))
     # NaN points of every frame, labelled or not: the tracked ones and the detector's own

@@ -24,6 +24,7 @@ from omegaconf import DictConfig
 from tqdm import tqdm
 
 from benchbench.core.paths import atomic_path
+from benchbench.records.record import SKIPPED, RunRecord
 
 OUTCOME = ".outcome.json"
 """File in each job's folder with the job's status; hidden, so that the record readers pass it by."""
@@ -47,9 +48,9 @@ def sweep_size(overrides: list[str]) -> int | None:
 def job_status(job_return: JobReturn) -> str:
     """A job's status: its record's, "skipped" for a run not run again, "failed" where the task raised."""
     record = job_return.return_value if job_return.status == JobStatus.COMPLETED else None
-    if not isinstance(record, dict):
+    if not isinstance(record, RunRecord):
         return "failed"
-    return "skipped" if record.get("skipped") else str(record.get("status", "failed"))
+    return SKIPPED if record.skipped else record.status
 
 
 def write_outcome(job_dir: Path, sweep_id: str, status: str) -> Path:

@@ -8,9 +8,10 @@ from __future__ import annotations
 
 import textwrap
 from pathlib import Path
-from typing import Any
 
 import pytest
+
+from benchbench.records.record import RunRecord
 
 
 def install_plugins(root: Path, monkeypatch: pytest.MonkeyPatch, module: str, source: str,
@@ -29,12 +30,12 @@ def install_plugins(root: Path, monkeypatch: pytest.MonkeyPatch, module: str, so
     monkeypatch.syspath_prepend(str(site))
 
 
-def run_once(out: Path, *overrides: str) -> dict[str, Any]:
+def run_once(out: Path, *overrides: str) -> RunRecord:
     """The record of one run of benchbench.run.runner with these overrides, writing under `out`."""
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
-    from benchbench.core.config import register_configs
+    from benchbench.run.schema import register_configs
     from benchbench.run.__main__ import CONF_DIR
     from benchbench.run.runner import run
 

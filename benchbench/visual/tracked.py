@@ -10,6 +10,8 @@ import numpy as np
 
 from benchbench.core.keypoints import displacement_mm
 from benchbench.data.video import VideoWriter
+from benchbench.visual.points import draw_points, scaled_points
+from benchbench.visual.video import write_video
 
 VERDICT_COLOURS: dict[str, tuple[int, int, int]] = {
     "accepted": (40, 220, 40),
@@ -34,12 +36,9 @@ def draw_tracked_frame(
     colour = VERDICT_COLOURS.get(verdict, (255, 255, 255))
     pts = np.asarray(points, dtype=np.float64)
     if np.all(np.isfinite(pts)):
-        # pixel centres: pixel j spans [j - 0.5, j + 0.5], so it lands at scale·(j + 0.5) − 0.5
-        at = [tuple(int(round(v)) for v in scale * (p + 0.5) - 0.5) for p in pts]
-        cv2.line(canvas, (at[1][0], at[1][1]), (at[0][0], at[1][1]), colour, 1, cv2.LINE_AA)
-        cv2.circle(canvas, at[0], 3 * scale, colour, -1, cv2.LINE_AA)
-        cv2.circle(canvas, at[1], 3 * scale, colour, -1, cv2.LINE_AA)
-        cv2.circle(canvas, at[2], 2 * scale, colour, 1, cv2.LINE_AA)
+        at = np.round(scaled_points(pts, scale)).astype(int)
+        cv2.line(canvas, (int(at[1][0]), int(at[1][1])), (int(at[0][0]), int(at[1][1])), colour, 1, cv2.LINE_AA)
+        draw_points(canvas, pts, scale, [colour] * 3, radii=(3 * scale, 3 * scale, 2 * scale), thickness=(-1, -1, 1))
     text = caption
     if mm_per_px is not None and np.all(np.isfinite(pts[:2, 0])):
         text = f"{caption}  D = {float(displacement_mm(pts, mm_per_px)):.1f} mm".strip()
@@ -66,25 +65,14 @@ def write_tracked_video(
     points = np.asarray(points, dtype=np.float64)
     if points.ndim != 3 or points.shape[1:] != (3, 2) or len(points) != len(verdicts):
         raise ValueError(f"points must be (N, 3, 2) with one verdict per frame, got {points.shape} and {len(verdicts)}")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    writer: VideoWriter | None = None
-    size: tuple[int, int] | None = None
-    count = 0
-    try:
+
+    def drawn() -> Iterable[np.ndarray]:
         for k, image in enumerate(images):
             if k >= len(points):
                 raise ValueError(f"more images than the {len(points)} frames of points")
-            frame = draw_tracked_frame(image, points[k], verdicts[k], mm_per_px, scale, caption=f"frame {k}")
-            if writer is None:
-                size = (frame.shape[1], frame.shape[0])
-                writer = VideoWriter(path, float(fps), size)
-            if (frame.shape[1], frame.shape[0]) != size:
-                raise ValueError(f"image {k} is {image.shape[1]}×{image.shape[0]}, the first was {size[0] // scale}×{size[1] // scale}")
-            writer.write(frame)
-            count += 1
-    finally:
-        if writer is not None:
-            writer.close()
+            yield draw_tracked_frame(image, points[k], verdicts[k], mm_per_px, scale, caption=f"frame {k}")
+
+    count = write_video(path, drawn(), fps)
     if count != len(points):
         raise ValueError(f"{count} images for {len(points)} frames of points")
     return path

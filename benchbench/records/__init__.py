@@ -1,0 +1,1 @@
+"""Run records: the typed record of one run, its JSON files, and every record as one table."""
