@@ -11,9 +11,10 @@ from torch import nn
 from torch.utils.flop_counter import FlopCounterMode
 
 from benchbench.nn.complexity import NORM_MACS_PER_ELEMENT, count_complexity, detector_complexity
-from benchbench.report.tables import load_records
-from benchbench.report.tables import main as report_main
-from benchbench.run.records import record_path, write_record
+from benchbench.records.files import record_path, write_record
+from benchbench.records.record import RunRecord
+from benchbench.records.table import load_records
+from benchbench.report.cli import main as report_main
 from benchbench.report.tab5 import precision_changes, tab5
 from support.tiny_detectors import TinyPointNet, tiny_detector
 
@@ -144,7 +145,7 @@ def write_run(out: Path, key: str, detector: str, backend: str, precision: str, 
     }
     if status != "ok":
         record["error"] = "tensorrt needs a CUDA device: no CUDA device is visible"
-    write_record(record_path(out, key), record)
+    write_record(record_path(out, key), RunRecord(**record))
 
 
 @pytest.fixture
