@@ -12,18 +12,18 @@ from benchbench.core.contracts import Sample, SampleMeta
 from benchbench.data.__main__ import main
 from benchbench.data.labelme import write_sample
 from benchbench.core.keypoints import POINT_COLOURS
-from benchbench.data.pictures import contact_sheet, draw_points
+from benchbench.data.pictures import contact_sheet, marked_copy
 
 
 def test_points_are_drawn_around_their_pixel() -> None:
     image = np.zeros((64, 64, 3), np.uint8)
     points = np.array([[20.0, 30.0], [40.0, 10.0], [50.0, 50.0]], np.float32)
-    drawn = draw_points(image, points, radius=4)
+    drawn = marked_copy(image, points, radius=4)
     for (x, y), colour in zip(points.astype(int), POINT_COLOURS):
         ring = drawn[y - 4, x]  # straight above the centre, on the ring
         assert np.argmax(ring) == int(np.argmax(colour)) and ring.max() > 100
         assert not drawn[y, x].any()  # the centre itself stays visible
-    doubled = draw_points(image, points, scale=2.0, radius=4)
+    doubled = marked_copy(image, points, scale=2.0, radius=4)
     # scaled twice, P_w's centre (20, 30) moves to (40.5, 60.5): its ring passes 4 px above
     assert doubled.shape == (128, 128, 3) and doubled[56:58, 39:43, 0].max() > 100 and not doubled[60:62, 40:42].any()
 

@@ -19,6 +19,7 @@ from typing import Any, Callable, ClassVar, Iterator, Literal, Protocol, Sequenc
 
 import numpy as np
 
+from benchbench.core.camera import FPS
 from benchbench.core.images import Box, Frame
 from benchbench.core.ranges import ConfigProblem, at_least, between, found
 
@@ -342,7 +343,7 @@ class Calibration:
     sequence's first finite detection."""
 
     mm_per_px: float
-    fps: float = 30.0
+    fps: float = FPS
 
 
 @dataclass

@@ -40,6 +40,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Sequence
 
+from benchbench.core.camera import FPS
 from benchbench.core.contracts import VERDICTS
 from benchbench.core.ranges import ConfigProblem, at_least, found, one_of, positive, positive_range, raise_if_any
 
@@ -258,7 +259,7 @@ class RuleEngine:
     def __init__(self, config: PlausibilityConfig) -> None:
         self.rules = Rules(config)
         self.reacquisition = Reacquisition(self.rules)
-        self.reset(1.0, 30.0)
+        self.reset(1.0, FPS)
 
     def reset(self, mm_per_px: float, fps: float) -> None:
         """Start a sequence; its first finite frame becomes the reference."""

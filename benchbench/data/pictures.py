@@ -9,22 +9,14 @@ import cv2
 import numpy as np
 
 from benchbench.core.contracts import Sample
-from benchbench.core.keypoints import POINT_COLOURS
-from benchbench.data.video import VideoWriter
+from benchbench.visual.points import draw_points
+from benchbench.visual.video import write_video
 
 
-
-def draw_points(image: np.ndarray, keypoints: np.ndarray | None, scale: float = 1.0, radius: int = 4) -> np.ndarray:
+def marked_copy(image: np.ndarray, keypoints: np.ndarray | None, scale: float = 1.0, radius: int = 4) -> np.ndarray:
     """A copy of an RGB image resized by `scale` with P_w, P_r1, P_r2 drawn as rings (subpixel centres)."""
     out = image if scale == 1.0 else cv2.resize(image, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
-    out = np.ascontiguousarray(out).copy()
-    if keypoints is None:
-        return out
-    for (x, y), colour in zip(np.asarray(keypoints, dtype=np.float64), POINT_COLOURS):
-        # pixel centres sit on integers: scaling maps centre x to (x + 0.5)·s − 0.5
-        centre = np.round(((np.array([x, y]) + 0.5) * scale - 0.5) * 16).astype(int)
-        cv2.circle(out, (int(centre[0]), int(centre[1])), radius * 16, colour, 1, cv2.LINE_AA, 4)
-    return out
+    return draw_points(np.ascontiguousarray(out).copy(), keypoints, scale, radii=(radius,) * 3)
 
 
 def draw_box(image: np.ndarray, box: tuple[int, int, int, int] | None, scale: float, colour=(255, 220, 0)) -> np.ndarray:
@@ -49,8 +41,8 @@ def grid(tiles: list[np.ndarray], columns: int, gap: int = 2) -> np.ndarray:
 def contact_sheet(crops: Iterable[Sample], frames: Iterable[Sample], columns: int = 8, frame_scale: float = 0.25,
                   crop_scale: float = 1.0) -> np.ndarray:
     """Crops (scaled) with their points in a grid, above full frames (scaled) with points and RoI box."""
-    crop_tiles = [draw_points(s.image, s.keypoints, crop_scale, 4 if crop_scale >= 1 else 3) for s in crops]
-    frame_tiles = [draw_box(draw_points(s.image, s.keypoints, frame_scale, 3), s.meta.roi_box, frame_scale) for s in frames]
+    crop_tiles = [marked_copy(s.image, s.keypoints, crop_scale, 4 if crop_scale >= 1 else 3) for s in crops]
+    frame_tiles = [draw_box(marked_copy(s.image, s.keypoints, frame_scale, 3), s.meta.roi_box, frame_scale) for s in frames]
     parts = []
     if crop_tiles:
         parts.append(grid(crop_tiles, columns))
@@ -77,17 +69,12 @@ def write_sheet(path: Path, sheet: np.ndarray) -> Path:
 
 def write_clip(path: Path, samples: Iterable[Sample], fps: float, scale: float = 2.0) -> int:
     """Write a clip of samples with their points and frame/corner-case caption; returns frames written."""
-    writer: VideoWriter | None = None
-    count = 0
-    for sample in samples:
-        frame = draw_points(sample.image, sample.keypoints, scale, 5)
-        caption = f"{sample.meta.sequence} #{sample.meta.frame} {sample.meta.time_s:5.2f}s {sample.meta.corner_case or ''}"
-        cv2.putText(frame, caption, (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1, cv2.LINE_AA)
-        if writer is None:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            writer = VideoWriter(path, fps, (frame.shape[1], frame.shape[0]))
-        writer.write(frame)
-        count += 1
-    if writer is not None:
-        writer.close()
-    return count
+    return write_video(path, (captioned(marked_copy(sample.image, sample.keypoints, scale, 5), sample) for sample in samples),
+                       fps)
+
+
+def captioned(frame: np.ndarray, sample: Sample) -> np.ndarray:
+    """The frame with its sequence, frame number, time and corner case written at the top left (in place)."""
+    caption = f"{sample.meta.sequence} #{sample.meta.frame} {sample.meta.time_s:5.2f}s {sample.meta.corner_case or ''}"
+    cv2.putText(frame, caption, (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1, cv2.LINE_AA)
+    return frame

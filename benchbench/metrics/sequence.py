@@ -38,7 +38,7 @@ import numpy as np
 import pandas as pd
 
 from benchbench.core.camera import FPS
-from benchbench.core.frames import frame_points
+from benchbench.core.frames import TEXT_COLUMNS, frame_points
 from benchbench.core.keypoints import displacement_mm
 from benchbench.core.plausibility import NONFINITE, RULES, PlausibilityConfig, RuleEngine
 from benchbench.metrics.delta import centred_rmse, slope_half_width
@@ -66,7 +66,7 @@ def read_frames(path: str | Path) -> pd.DataFrame:
     """A per-frame table from CSV or Parquet, with empty text columns as "" (not NaN)."""
     path = Path(path)
     frames = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
-    for column in ("sequence", "corner_case", "verdict", "fired_rules"):
+    for column in TEXT_COLUMNS:
         if column in frames:
             frames[column] = frames[column].fillna("").astype(str)
     return frames

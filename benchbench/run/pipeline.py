@@ -33,6 +33,7 @@ from typing import Any, Callable, Generator, Iterable, Iterator, Mapping, TypeVa
 import numpy as np
 import pandas as pd
 
+from benchbench.core.camera import FPS
 from benchbench.core.contracts import (
     Box,
     Calibration,
@@ -238,7 +239,7 @@ class Loop:
         if sequence:
             meta = first.sample.meta
             with self.clock.timing("track"):
-                self.tracker.reset(Calibration(mm_per_px=meta.mm_per_px, fps=meta.fps or 30.0))
+                self.tracker.reset(Calibration(mm_per_px=meta.mm_per_px, fps=meta.fps or FPS))
             with self.clock.timing("infer"):
                 self.detector.begin_sequence(first.head)
         stream = itertools.chain([first], frames)
@@ -269,7 +270,7 @@ class Loop:
             crop = frame.sample
             with self.clock.timing("track"):
                 if reset_each:
-                    self.tracker.reset(Calibration(mm_per_px=crop.meta.mm_per_px, fps=crop.meta.fps or 30.0))
+                    self.tracker.reset(Calibration(mm_per_px=crop.meta.mm_per_px, fps=crop.meta.fps or FPS))
                 step = check_step(self.track(points, crop), f"{self.who('tracker')} on {crop.meta.source}")
                 rows.append(frame_row(crop, frame.box, points, step))
             self.clock.tracked(frame)
@@ -290,7 +291,7 @@ class Loop:
             raise ContractViolation(problem)
         path = self.video_dir / f"{first.meta.sequence}.mp4"
         return write_tracked_video(images, frame_points(rows, "pred"), rows["verdict"].tolist(), path,
-                                   fps=first.meta.fps or 30.0, mm_per_px=first.meta.mm_per_px)
+                                   fps=first.meta.fps or FPS, mm_per_px=first.meta.mm_per_px)
 
 
 def timed_reads(samples: Iterable[Sample], world: WorldTime) -> Iterator[Frame]:

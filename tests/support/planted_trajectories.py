@@ -14,10 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from benchbench.core.camera import FPS, MM_PER_PX
 from benchbench.core.frames import points_to_columns
-
-MM_PER_PX = 0.78
-FPS = 30.0
 
 
 @dataclass
