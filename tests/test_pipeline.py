@@ -15,7 +15,8 @@ import pytest
 from benchbench.core.config import build_plugin
 from benchbench.core.contracts import Detector, PluginConfig, Sample, SampleMeta
 from benchbench.core.images import I420Frame
-from benchbench.run.pipeline import PIPELINE_STAGES, Loop, WorldTime, crop_image
+from benchbench.core.images import crop_image
+from benchbench.run.pipeline import PIPELINE_STAGES, Loop, WorldTime
 from benchbench.run.runner import make_predict
 from support.tiny_detectors import sketches, tiny_detector
 

@@ -48,3 +48,11 @@ class I420Frame:
 
 Frame = np.ndarray | I420Frame
 """One frame as a dataset yields it: H×W×3 uint8 RGB, or a raw I420 camera buffer (`shape` is the RGB frame's)."""
+
+
+def crop_image(image: Frame, box: Box) -> np.ndarray:
+    """The RGB pixels of a box of a frame as a contiguous copy (of a raw camera frame, converting only the box)."""
+    if isinstance(image, I420Frame):
+        return image.region(box)
+    x, y, w, h = box
+    return np.ascontiguousarray(image[y : y + h, x : x + w])

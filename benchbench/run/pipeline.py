@@ -46,9 +46,8 @@ from benchbench.core.contracts import (
     Tracker,
     TrackStep,
 )
+from benchbench.core.crop import crop_sample
 from benchbench.core.frames import frame_points, frame_row
-from benchbench.core.keypoints import crop_offset
-from benchbench.core.images import I420Frame
 from benchbench.data.values import name_problem
 from benchbench.visual.tracked import write_tracked_video
 from benchbench.run.contracts_check import ContractViolation, check_step, checked_points
@@ -347,21 +346,3 @@ def prefetched(source: Generator[T, None, None], ahead: int) -> Generator[T, Non
         stop.set()
         slots.release()  # wakes a producer waiting for a slot, which then sees the stop
         thread.join()
-
-
-def crop_image(image: np.ndarray | I420Frame, box: Box) -> np.ndarray:
-    """The RGB pixels of a box of a frame as a contiguous copy (of a raw camera frame, converting only the box)."""
-    if isinstance(image, I420Frame):
-        return image.region(box)
-    x, y, w, h = box
-    return np.ascontiguousarray(image[y : y + h, x : x + w])
-
-
-def crop_sample(sample: Sample, roi: RoiLocator) -> tuple[Sample, Box]:
-    """The RoI crop of a full-frame sample, its keypoints in crop pixels, and the box used."""
-    x, y, w, h = (int(v) for v in roi.box(sample))
-    height, width = sample.image.shape[:2]
-    if x < 0 or y < 0 or x + w > width or y + h > height:
-        raise ValueError(f"RoI box {(x, y, w, h)} of {sample.meta.source} lies outside the {width}×{height} frame")
-    keypoints = None if sample.keypoints is None else crop_offset(sample.keypoints, (x, y))
-    return Sample(image=crop_image(sample.image, (x, y, w, h)), keypoints=keypoints, meta=sample.meta), (x, y, w, h)

@@ -31,11 +31,12 @@ from typing import ClassVar, Sequence
 import cv2
 import numpy as np
 
+from benchbench.core.config import build_plugin
 from benchbench.core.contracts import Detector, PluginConfig, Sample
-from benchbench.core.keypoints import CROP_SIZE, crop_offset
+from benchbench.core.crop import crop_sample
+from benchbench.core.keypoints import CROP_SIZE
 from benchbench.core.ranges import ConfigProblem, at_least, between, found, positive_range
 from benchbench_plugins.detectors.frame_track import FrameTrack
-from benchbench_plugins.roi.ground_truth import GroundTruthRoI
 
 
 def to_gray(image: np.ndarray) -> np.ndarray:
@@ -59,9 +60,7 @@ def as_crop(sample: Sample, size: int) -> Sample:
     """A labelled sample as the size×size RoI crop the detector sees: a full frame cut where roi=ground_truth cuts it."""
     if sample.image.shape[:2] == (size, size):
         return sample
-    x, y, w, h = GroundTruthRoI(GroundTruthRoI.Config(crop_size=size)).box(sample)
-    image = np.ascontiguousarray(sample.image[y : y + h, x : x + w])
-    return Sample(image=image, keypoints=crop_offset(sample.keypoints, (x, y)), meta=sample.meta)
+    return crop_sample(sample, build_plugin("roi", {"name": "ground_truth", "crop_size": size}))[0]
 
 
 @dataclass
