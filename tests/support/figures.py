@@ -1,4 +1,4 @@
-"""Checks of a figure written by benchbench.plots.save: PDF, SVG with its labels as text, and a 300 dpi PNG."""
+"""Checks of a figure written by benchbench.visual.figures: PDF, SVG with its labels as text, and a 300 dpi PNG."""
 
 from __future__ import annotations
 
