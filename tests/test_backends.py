@@ -18,7 +18,7 @@ from benchbench.nn.cpu import bf16_supported
 from benchbench.nn.detector import to_input
 from benchbench.nn.lightpointnet import LightPointNetSkip
 from benchbench.core.contracts import Backend, BackendUnavailable
-from benchbench.core.ranges import ConfigError
+from benchbench.core.problems import ConfigError
 from benchbench.deploy.deconv import SubPixelConvTranspose, convertible, rewrite_transposed_convs
 from benchbench.deploy.export import INPUT_NAME, OUTPUT_NAME, export_onnx, network_hash
 from benchbench.deploy.image_input import ImageInput

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from benchbench.core.config import build_plugin
-from benchbench.core.ranges import ConfigError
+from benchbench.core.problems import ConfigError
 from benchbench.records.record import RunRecord
 from support.inprocess import install_plugins, run_once
 

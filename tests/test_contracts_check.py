@@ -124,26 +124,26 @@ def test_a_contract_violation_fails_the_run_naming_plugin_and_distribution(
     misbehaving: None, labelme_root: Path, tmp_path: Path, overrides: list[str], wrong: str
 ) -> None:
     record = labelme_run(tmp_path / "results", labelme_root, *overrides)
-    assert record["status"] == "failed"
-    assert record["error"].startswith("ContractViolation: ") and "\n" not in record["error"]
-    assert wrong.format(image=labelme_root / "images" / "test256" / "img_000.png") in record["error"], record["error"]
-    assert "predictions" not in record["artifacts"]
+    assert record.status == "failed"
+    assert record.error.startswith("ContractViolation: ") and "\n" not in record.error
+    assert wrong.format(image=labelme_root / "images" / "test256" / "img_000.png") in record.error, record.error
+    assert "predictions" not in record.artifacts
 
 
 def test_a_plugin_keeping_its_contracts_runs_ok(misbehaving: None, labelme_root: Path, tmp_path: Path) -> None:
     record = labelme_run(tmp_path / "results", labelme_root, "detector=fixed", "tracker=none")
-    assert record["status"] == "ok", record.get("error")
-    assert record["metrics"]["n_frames"] == 6
-    assert record["metrics"]["bin_0_1.mean3"] == pytest.approx(1 / 6)  # one image of six has its edges where Fixed says
-    assert record["metrics"]["n_nan_points"] == 0 and record["metrics"]["miss_nan_rate"] == 0
+    assert record.status == "ok", record.error
+    assert record.metrics["n_frames"] == 6
+    assert record.metrics["bin_0_1.mean3"] == pytest.approx(1 / 6)  # one image of six has its edges where Fixed says
+    assert record.metrics["n_nan_points"] == 0 and record.metrics["miss_nan_rate"] == 0
 
 
 def test_nan_points_are_misses_and_counted(misbehaving: None, labelme_root: Path, tmp_path: Path) -> None:
     from benchbench.run.summary import format_summary
 
     record = labelme_run(tmp_path / "results", labelme_root, "detector=nan_wheel", "tracker=none")
-    assert record["status"] == "ok", record.get("error")
-    metrics = record["metrics"]
+    assert record.status == "ok", record.error
+    metrics = record.metrics
     assert metrics["n_nan_points"] == 6 and metrics["n_nan_points.raw"] == 6
     assert metrics["miss_nan_rate"] == pytest.approx(1 / 3)
     assert metrics["bin_gt_20.P_w"] == 1.0 and metrics["bin_gt_20.mean3"] == pytest.approx(1 / 3)

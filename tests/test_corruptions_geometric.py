@@ -9,7 +9,7 @@ from omegaconf import OmegaConf
 from benchbench.data.augment import AugmentEntry, Augmenter, PaperAugmentation
 from benchbench.core.config import build_plugin
 from benchbench.core.contracts import Corruption
-from benchbench.core.ranges import ConfigError
+from benchbench.core.problems import ConfigError
 from benchbench.core.registry import UnknownPluginError
 from benchbench.plots.scene_sketch import sketch_wheel_rail
 from benchbench_plugins.corruptions.mixed import PHOTOMETRIC

@@ -27,8 +27,8 @@ def test_the_fast_path_scores_as_pytorch_fp32(tmp_path: Path, data: str) -> None
     fp32, fast = (run_once(tmp_path / name, "detector=lightpointnet", *DATA[data], *backend)
                   for name, backend in (("fp32", ["backend=pytorch"]),
                                         ("fast", ["backend=onnxruntime", "backend.precision=int8"])))
-    assert fp32["status"] == fast["status"] == "ok", (fp32.get("error"), fast.get("error"))
-    reference, measured = fp32["metrics"], fast["metrics"]
+    assert fp32.status == fast.status == "ok", (fp32.error, fast.error)
+    reference, measured = fp32.metrics, fast.metrics
     print(f"{data}: bin_0_1.mean3 {reference['bin_0_1.mean3']:.4f} → {measured['bin_0_1.mean3']:.4f}, "
           f"disp_rmse_mm {reference['disp_rmse_mm']:.4f} → {measured['disp_rmse_mm']:.4f}")
     assert measured["n_frames"] == reference["n_frames"]

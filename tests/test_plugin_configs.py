@@ -39,7 +39,7 @@ def untypable(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
 def test_a_run_not_naming_the_plugin_runs(untypable: None, labelme_root: Path, tmp_path: Path) -> None:
     record = run_once(tmp_path / "results", "dataset=labelme", f"dataset.root={labelme_root}", "dataset.split=test",
                       "detector=template_line", "tracker=none")
-    assert record["status"] == "ok", record.get("error")
+    assert record.status == "ok", record.error
 
 
 def test_naming_the_plugin_is_one_line_naming_it(untypable: None, monkeypatch: pytest.MonkeyPatch,

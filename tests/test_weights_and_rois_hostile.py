@@ -35,9 +35,9 @@ def test_a_text_file_as_weights_names_the_file(tmp_path: Path, labelme_root: Pat
     weights = tmp_path / "weights.pt"
     weights.write_text("these are not weights\n")
     record = weights_run(tmp_path, labelme_root, weights)
-    assert record["status"] == "failed"
-    assert record["error"].startswith(f"CheckpointRefused: checkpoint {weights} is not a readable torch file: ")
-    assert "\n" not in record["error"]
+    assert record.status == "failed"
+    assert record.error.startswith(f"CheckpointRefused: checkpoint {weights} is not a readable torch file: ")
+    assert "\n" not in record.error
 
 
 @pytest.mark.parametrize("edit, said", [
@@ -47,14 +47,14 @@ def test_a_text_file_as_weights_names_the_file(tmp_path: Path, labelme_root: Pat
 def test_missing_or_misshapen_tensors_name_the_file(tmp_path: Path, labelme_root: Path, edit, said: str) -> None:
     weights = edited_checkpoint(tmp_path / "edited.pt", edit)
     record = weights_run(tmp_path, labelme_root, weights)
-    assert record["status"] == "failed"
-    assert record["error"].startswith(f"CheckpointMismatch: checkpoint {weights} does not fit "), record["error"]
-    assert said in record["error"] and "\n" not in record["error"]
+    assert record.status == "failed"
+    assert record.error.startswith(f"CheckpointMismatch: checkpoint {weights} does not fit "), record.error
+    assert said in record.error and "\n" not in record.error
 
 
 def test_a_sequence_roi_box_outside_its_frame_names_meta_json(tmp_path: Path) -> None:
     folder = write_sequence(tmp_path / "data" / "seq_a", roi_box=[100, 100, 256, 256])
     record = run_once(tmp_path / "results", "dataset=labelled_sequences", f"dataset.root={tmp_path / 'data'}",
                       "dataset.kind=crop", "detector=template_line", "tracker=none")
-    assert record["status"] == "failed"
-    assert f"{folder / META}: roi_box [100, 100, 256, 256] lies outside the 256×256 frame" in record["error"]
+    assert record.status == "failed"
+    assert f"{folder / META}: roi_box [100, 100, 256, 256] lies outside the 256×256 frame" in record.error

@@ -8,7 +8,7 @@ from typing import Any, Iterable
 from omegaconf import DictConfig, OmegaConf
 
 from benchbench.core.contracts import Plugin
-from benchbench.core.ranges import ConfigProblem, raise_if_any
+from benchbench.core.problems import ConfigProblem, raise_if_any
 from benchbench.core.registry import PluginError
 
 

@@ -21,7 +21,8 @@ import numpy as np
 
 from benchbench.core.camera import FPS
 from benchbench.core.images import Box, Frame
-from benchbench.core.ranges import ConfigProblem, at_least, between, found
+from benchbench.core.problems import ConfigProblem
+from benchbench.core.ranges import at_least, between, found
 
 
 @dataclass

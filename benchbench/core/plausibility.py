@@ -42,7 +42,8 @@ from typing import Sequence
 
 from benchbench.core.camera import FPS
 from benchbench.core.contracts import VERDICTS
-from benchbench.core.ranges import ConfigProblem, at_least, found, one_of, positive, positive_range, raise_if_any
+from benchbench.core.problems import ConfigProblem, raise_if_any
+from benchbench.core.ranges import at_least, found, one_of, positive, positive_range
 
 RULES: tuple[str, ...] = ("rule1", "rule2", "rule3", "rule4", "rule5")
 RELATIVE_RULES: frozenset[str] = frozenset({"rule2", "rule4", "rule5"})

@@ -3,44 +3,14 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
-from typing import Any, Iterable, Sequence
+from typing import Any, Sequence
 
-
-@dataclass(frozen=True)
-class ConfigProblem:
-    """One config value outside what its key accepts."""
-
-    key: str
-    value: Any
-    expected: str
-
-    def __str__(self) -> str:
-        return f"{self.key}={self.value!r}: expected {self.expected}"
-
-    def under(self, prefix: str) -> "ConfigProblem":
-        """The same problem with its key written under `prefix` (corruption.severity for severity)."""
-        return replace(self, key=f"{prefix}.{self.key}")
-
-
-class ConfigError(ValueError):
-    """Config values out of their ranges; the message is one line listing every problem."""
-
-    def __init__(self, problems: Sequence[ConfigProblem]) -> None:
-        self.problems = list(problems)
-        super().__init__("; ".join(map(str, self.problems)))
+from benchbench.core.problems import ConfigProblem
 
 
 def found(*problems: ConfigProblem | None) -> list[ConfigProblem]:
     """The problems that were found (the checks below give None for a good value)."""
     return [p for p in problems if p is not None]
-
-
-def raise_if_any(problems: Iterable[ConfigProblem]) -> None:
-    """Raise one ConfigError naming every problem given, if there are any."""
-    problems = list(problems)
-    if problems:
-        raise ConfigError(problems)
 
 
 def is_number(value: Any) -> bool:

@@ -270,7 +270,7 @@ def scan_split(root: str | Path, split: str, suffix: str = "256", check_images: 
     for folder in (images_dir, labels_dir):
         if not folder.is_dir():
             problems.append(Problem(folder, f"folder missing; {layout_help(root, split, suffix)}"))
-    raise_if_any(f"LabelMe split {split!r} under {root}", problems)
+    raise_if_any(problems, f"LabelMe split {split!r} under {root}")
 
     found = [p for p in sorted(images_dir.iterdir()) if p.suffix.lower() in IMAGE_SUFFIXES]
     images = {p.stem: p for p in found}
@@ -318,5 +318,5 @@ def scan_split(root: str | Path, split: str, suffix: str = "256", check_images: 
             problems.append(Problem(labels[stem], outside))
             continue
         records.append(LabelMeRecord(images[stem], labels[stem], keypoints, width, height, extra))
-    raise_if_any(f"LabelMe split {split!r} under {root}", problems)
+    raise_if_any(problems, f"LabelMe split {split!r} under {root}")
     return records

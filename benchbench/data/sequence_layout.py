@@ -66,7 +66,7 @@ class SequenceRecord:
             try:
                 image = read_image(path)
             except ImageError as exc:
-                raise_if_any(f"sequence {self.name}", [Problem(path, f"frame {exc}")])
+                raise_if_any([Problem(path, f"frame {exc}")], f"sequence {self.name}")
             yield image
 
 
@@ -254,11 +254,11 @@ def numbered_frames(folder: Path, problems: list[Problem]) -> list[Path] | None:
 def scan_sequences(root: str | Path, sequence: str = "all") -> list[SequenceRecord]:
     """Every sequence under root (or the one named), checked; raises BadInputError listing each bad file."""
     if not str(root):  # Path("") is the working directory, which is never meant
-        raise_if_any("labelled sequences", [Problem(Path("(dataset.root is empty)"),
-                                                    f"set dataset.root; {__doc__.splitlines()[0]}")])
+        raise_if_any([Problem(Path("(dataset.root is empty)"), f"set dataset.root; {__doc__.splitlines()[0]}")],
+                     "labelled sequences")
     root = Path(root).expanduser()
     if not root.is_dir():
-        raise_if_any("labelled sequences", [Problem(root, f"no such folder; {__doc__.splitlines()[0]}")])
+        raise_if_any([Problem(root, f"no such folder; {__doc__.splitlines()[0]}")], "labelled sequences")
     if (root / META).is_file() or (root / GT).is_file():
         folders = [root]
     else:
@@ -267,12 +267,12 @@ def scan_sequences(root: str | Path, sequence: str = "all") -> list[SequenceReco
         folders = [f for f in folders if f.name == sequence]
         if not folders:
             names = ", ".join(p.name for p in sorted(root.iterdir()) if p.is_dir())
-            raise_if_any("labelled sequences", [Problem(root / sequence, f"no such sequence; found: {names}")])
+            raise_if_any([Problem(root / sequence, f"no such sequence; found: {names}")], "labelled sequences")
     problems: list[Problem] = []
     if not folders:
         problems.append(Problem(root, "no sequence folders (each needs meta.json, gt.csv and a video or frames/)"))
     records = [r for r in (read_sequence(f, problems) for f in folders) if r is not None]
-    raise_if_any(f"labelled sequences under {root}", problems)
+    raise_if_any(problems, f"labelled sequences under {root}")
     return records
 
 
@@ -281,7 +281,7 @@ def sequence_samples(record: SequenceRecord, kind: str = "full", limit: int = 0,
     meta = record.meta
     roi = tuple(int(v) for v in meta["roi_box"]) if meta.get("roi_box") else None
     if kind == "crop" and roi is None:
-        raise_if_any(f"sequence {record.name}", [Problem(record.folder / META, "kind=crop needs roi_box")])
+        raise_if_any([Problem(record.folder / META, "kind=crop needs roi_box")], f"sequence {record.name}")
     for index, frame in enumerate(record.frames(limit)):
         keypoints = record.keypoints[index].copy()
         if kind == "crop":

@@ -19,7 +19,8 @@ from torch import nn
 from benchbench.core.config import MAX_BATCH
 from benchbench.core.contracts import LearnedDetector, PluginConfig, WeightsCard
 from benchbench.core.paths import cache_dir
-from benchbench.core.ranges import ConfigProblem, between, found
+from benchbench.core.problems import ConfigProblem
+from benchbench.core.ranges import between, found
 from benchbench.nn.batched import predict_batched
 from benchbench.nn.checkpoints import load_into
 from benchbench.nn.weights import resolve_weights, weights_card

@@ -11,7 +11,8 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 
 from benchbench.config_store import store_plugin_configs
 from benchbench.core.config import MAX_BATCH, config_problems, typed_config, unknown_options
-from benchbench.core.ranges import ConfigProblem, at_least, between, found, positive, raise_if_any
+from benchbench.core.problems import ConfigProblem, raise_if_any
+from benchbench.core.ranges import at_least, between, found, positive
 from benchbench.core.registry import AXES, LoadedPlugin
 
 

@@ -18,7 +18,8 @@ import torch
 from torch import nn
 
 from benchbench.core.config import build_plugin
-from benchbench.core.ranges import ConfigProblem, at_least, between, found, one_of
+from benchbench.core.problems import ConfigProblem
+from benchbench.core.ranges import at_least, between, found, one_of
 from benchbench.core.contracts import (Backend, BackendUnavailable, Dataset, ImagePredictor, LearnedDetector, PluginConfig,
                                        Predictor)
 from benchbench.deploy.deconv import rewrite_transposed_convs

@@ -8,7 +8,8 @@ from typing import Any
 import numpy as np
 
 from benchbench.core.contracts import Corruption, CorruptionConfig
-from benchbench.core.ranges import ConfigProblem, found
+from benchbench.core.problems import ConfigProblem
+from benchbench.core.ranges import found
 
 PHOTOMETRIC: tuple[str, ...] = (
     "gaussian_noise", "shot_noise", "impulse_noise", "defocus_blur", "motion_blur",

@@ -7,7 +7,8 @@ from typing import Iterator
 
 from benchbench.core.contracts import Dataset, PluginConfig, Sample
 from benchbench.core.hashing import Digest
-from benchbench.core.ranges import ConfigProblem, at_least, found, one_of
+from benchbench.core.problems import ConfigProblem
+from benchbench.core.ranges import at_least, found, one_of
 from benchbench.data.sequence_layout import SequenceRecord, scan_sequences, sequence_samples
 
 KINDS = ("full", "crop")

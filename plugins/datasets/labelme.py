@@ -9,9 +9,9 @@ from typing import Iterator
 from benchbench.core.camera import MM_PER_PX
 from benchbench.core.contracts import Dataset, PluginConfig, Sample, SampleMeta
 from benchbench.core.hashing import Digest
-from benchbench.core.ranges import ConfigProblem, found, positive
+from benchbench.core.problems import BadInputError, ConfigProblem, Problem
+from benchbench.core.ranges import found, positive
 from benchbench.data.labelme import ImageError, LabelMeRecord, layout_help, read_image, scan_split
-from benchbench.core.problems import BadInputError, Problem
 
 
 class LabelMeStills(Dataset):

@@ -11,7 +11,8 @@ from benchbench.data.sequence_layout import scan_sequences, sequence_samples
 from benchbench.data.synthetic.sequence_gen import generate_sequence, sequences_root
 from benchbench.data.synthetic.geometry import DEFAULT_WHEEL_POINT, WHEEL_POINTS
 from benchbench.data.synthetic.sequences import SEQUENCES, SequencesSpec
-from benchbench.core.ranges import ConfigProblem, at_least, found, one_of, positive, positive_range
+from benchbench.core.problems import ConfigProblem
+from benchbench.core.ranges import at_least, found, one_of, positive, positive_range
 from benchbench_plugins.datasets.labelled_sequences import sequence_problems
 
 

@@ -7,7 +7,8 @@ from functools import cached_property
 from typing import Iterator
 
 from benchbench.core.contracts import Dataset, PluginConfig, Sample
-from benchbench.core.ranges import ConfigProblem, at_least, found, one_of, positive_range
+from benchbench.core.problems import ConfigProblem
+from benchbench.core.ranges import at_least, found, one_of, positive_range
 from benchbench.data.synthetic.geometry import WHEEL_POINTS
 from benchbench.data.synthetic.stills import SPLITS, StillsSpec, stills_split
 from benchbench.data.synthetic.swing import generate_swing, swing_folder

@@ -10,8 +10,8 @@ from typing import Iterator
 from benchbench.core.camera import FPS, MM_PER_PX
 from benchbench.core.contracts import Dataset, PluginConfig, Sample, SampleMeta
 from benchbench.core.hashing import Digest
-from benchbench.core.problems import BadInputError, Problem, raise_if_any
-from benchbench.core.ranges import ConfigProblem, at_least, found
+from benchbench.core.problems import BadInputError, ConfigProblem, Problem, raise_if_any
+from benchbench.core.ranges import at_least, found
 from benchbench.data.values import box_problem, name_problem, positive_problem
 from benchbench.data.video import VideoError, VideoInfo, iter_video, probe_video
 
@@ -66,7 +66,7 @@ class VideoFile(Dataset):
         named = name_problem(config.sequence or path.stem, "the sequence's name") if config.path else None
         if named:
             problems.append(Problem(Path("dataset.sequence" if config.sequence else config.path), named))
-        raise_if_any("video dataset", problems)
+        raise_if_any(problems, "video dataset")
         assert info is not None
         self.info = info
         self.path = path

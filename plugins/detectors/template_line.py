@@ -35,7 +35,8 @@ from benchbench.core.config import build_plugin
 from benchbench.core.contracts import Detector, PluginConfig, Sample
 from benchbench.core.crop import crop_sample
 from benchbench.core.keypoints import CROP_SIZE
-from benchbench.core.ranges import ConfigProblem, at_least, between, found, positive_range
+from benchbench.core.problems import ConfigProblem
+from benchbench.core.ranges import at_least, between, found, positive_range
 from benchbench_plugins.detectors.frame_track import FrameTrack
 
 

@@ -11,7 +11,8 @@ import torch
 
 from benchbench.core.contracts import PluginConfig, Refiner, WeightsCard
 from benchbench.core.keypoints import CROP_SIZE
-from benchbench.core.ranges import ConfigProblem, at_least, found, one_of
+from benchbench.core.problems import ConfigProblem
+from benchbench.core.ranges import at_least, found, one_of
 from benchbench.deploy.export import INPUT_NAME, export_onnx
 from benchbench.nn.checkpoints import checkpoint_meta, load_into, read_checkpoint
 from benchbench.nn.complexity import count_complexity

@@ -6,7 +6,8 @@ from dataclasses import dataclass, field
 from typing import Sequence
 
 from benchbench.core.contracts import Box, RoiConfig, RoiLocator, Sample
-from benchbench.core.ranges import ConfigProblem, is_number
+from benchbench.core.problems import ConfigProblem
+from benchbench.core.ranges import is_number
 
 
 class FixedRoI(RoiLocator):

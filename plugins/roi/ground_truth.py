@@ -9,7 +9,8 @@ import numpy as np
 
 from benchbench.core.contracts import Box, RoiConfig, RoiLocator, Sample
 from benchbench.core.keypoints import CROP_SIZE
-from benchbench.core.ranges import ConfigProblem, at_least, found
+from benchbench.core.problems import ConfigProblem
+from benchbench.core.ranges import at_least, found
 from benchbench_plugins.roi.boxes import centred_box, frame_wh, keypoint_centre
 
 

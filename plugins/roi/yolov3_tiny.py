@@ -12,7 +12,8 @@ import torch
 from benchbench.core.contracts import Box, RoiConfig, RoiLocator, Sample, WeightsCard
 from benchbench.core.hashing import Digest
 from benchbench.core.keypoints import CROP_SIZE
-from benchbench.core.ranges import ConfigProblem, at_least, between, found
+from benchbench.core.problems import ConfigProblem
+from benchbench.core.ranges import at_least, between, found
 from benchbench.nn.checkpoints import checkpoint_meta, load_into, read_checkpoint
 from benchbench.nn.weights import weights_card
 from benchbench.nn.yolov3_tiny import INPUT_SIZE, YoloV3Tiny, decode, nms, resize_frame

@@ -26,7 +26,8 @@ import numpy as np
 
 from benchbench.core.contracts import Calibration, PluginConfig, Tracker, TrackStep
 from benchbench.core.plausibility import PlausibilityConfig, RuleCheck, RuleEngine
-from benchbench.core.ranges import ConfigProblem, at_least, between, found, positive
+from benchbench.core.problems import ConfigProblem
+from benchbench.core.ranges import at_least, between, found, positive
 from benchbench_plugins.trackers.registration import Band, band_shift, prepared
 
 UNREGISTERED = "unregistered"

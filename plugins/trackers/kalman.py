@@ -25,7 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from benchbench.core.contracts import Calibration, PluginConfig, Tracker, TrackStep
-from benchbench.core.ranges import ConfigProblem, at_least, found, positive
+from benchbench.core.problems import ConfigProblem
+from benchbench.core.ranges import at_least, found, positive
 from benchbench.core.plausibility import (
     ACCEPTED,
     NONFINITE_CHECK,
