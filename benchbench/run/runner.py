@@ -88,7 +88,7 @@ def build_detector(config: DictConfig) -> Detector:
     except MissingWeights:
         if not config.get("auto_train", False):
             raise
-        from benchbench.train.trainer import train_detector
+        from benchbench.training.detector import train_detector
 
         weights = train_detector(str(config.name), profile="full")
         return build_plugin("detector", {**OmegaConf.to_container(config, resolve=True), "weights": str(weights)})

@@ -15,7 +15,6 @@ from typing import Any, ClassVar, Sequence
 
 import numpy as np
 import torch
-from torch import nn
 
 from benchbench.core.keypoints import CROP_SIZE
 from benchbench.core.registry import get_plugin_class
@@ -23,7 +22,8 @@ from benchbench.data.augment import AugmentConfig, Augmenter, PaperAugmentation
 from benchbench.metrics.bins import point_metrics
 from benchbench.nn.checkpoints import CheckpointMeta, load_into
 from benchbench.nn.cpu import training_bf16
-from benchbench.nn.detector import TorchPointDetector, trained_dir
+from benchbench.nn.batched import predict_batched
+from benchbench.nn.detector import TorchPointDetector, to_input, trained_dir
 from benchbench.training.batches import as_batch, epoch_batches
 from benchbench.training.epochs import read_resume
 from benchbench.training.loop import MEAN_X_ERROR, Run, Stage, train_loop
@@ -32,7 +32,7 @@ from benchbench.training.options import RunOptions
 from benchbench.training.overrides import Group, parse_overrides, plugin_group
 from benchbench.training.profiles import PROFILES, TrainProfile
 from benchbench.training.schedule import DecaySchedule, StepDecay
-from benchbench.training.splits import Split, joint_fingerprint, load_split
+from benchbench.training.splits import joint_fingerprint, load_split
 
 PROGRAM = "benchbench.train"
 
@@ -90,17 +90,6 @@ def detector_config(args: Sequence[str]) -> DetectorTrainConfig:
     return parse_overrides(DetectorTrainConfig, args, DetectorTrainConfig.GROUPS)
 
 
-def predict_split(net: nn.Module, stage: ObjectiveStage, split: Split, batch_size: int, channels_last: bool) -> np.ndarray:
-    """Points of every image of a split, in eval mode and fp32 (as the detector runs)."""
-    net.eval()
-    out = []
-    with torch.inference_mode():
-        for start in range(0, len(split.images), batch_size):
-            x = as_batch(split.images[start : start + batch_size], channels_last)
-            out.append(stage.predict(net, x).float().numpy())
-    return np.concatenate(out)
-
-
 def summary(metrics: dict[str, float]) -> str:
     """An epoch's validation figures: mean x-error, share within 0-1 px, misses."""
     return (f"val x-error {metrics[MEAN_X_ERROR.metric]:.2f} px, 0-1 px {metrics['bin_0_1.mean3']:.1%}, "
@@ -139,6 +128,7 @@ def train(config: DetectorTrainConfig, command: str = "") -> Path:
         print(f"starting from {config.init} ({start.epochs} epochs of {start.plugin})", file=sys.stderr)
 
     bf16 = training_bf16(config.bf16, PROGRAM)
+    memory_format = torch.channels_last if config.channels_last else torch.contiguous_format
     objective_stages = objective.stages(profile)
     total_epochs = sum(s.epochs for s in objective_stages)
 
@@ -149,7 +139,10 @@ def train(config: DetectorTrainConfig, command: str = "") -> Path:
                 return stage.loss(net, as_batch(images, config.channels_last), torch.from_numpy(keypoints))
 
         def validate() -> dict[str, float]:
-            pred = predict_split(net, stage, val_split, max(16, profile.batch_size), config.channels_last)
+            # in eval mode and fp32, as the detector runs
+            net.eval()
+            pred = predict_batched(lambda x: stage.predict(net, x), val_split.images, max(16, profile.batch_size),
+                                   prepare=to_input, memory_format=memory_format)
             return point_metrics(pred, val_split.keypoints, val_split.mm_per_px)
 
         last = index == len(objective_stages) - 1
