@@ -5,17 +5,9 @@ from __future__ import annotations
 import sys
 
 from hydra.core.config_store import ConfigStore
-from omegaconf import DictConfig, OmegaConf
 
+from benchbench.core.config import plugin_node
 from benchbench.core.registry import LoadedPlugin, load_plugins
-
-
-def plugin_node(loaded: LoadedPlugin) -> DictConfig:
-    """A plugin's defaults as a typed config node with its entry-point name filled in."""
-    assert loaded.cls is not None
-    node = OmegaConf.structured(loaded.cls.Config)
-    node.name = loaded.ref.name
-    return node
 
 
 def store_plugin_configs(warn: bool = True) -> list[LoadedPlugin]:
@@ -26,7 +18,7 @@ def store_plugin_configs(warn: bool = True) -> list[LoadedPlugin]:
     for plugin in loaded:
         if plugin.cls is not None:
             try:
-                store.store(group=plugin.ref.axis, name=plugin.ref.name, node=plugin_node(plugin))
+                store.store(group=plugin.ref.axis, name=plugin.ref.name, node=plugin_node(plugin.cls, plugin.ref.name))
             except Exception as exc:  # omegaconf's errors of a Config it cannot type: that plugin is broken, not the run
                 plugin.cls, plugin.error = None, f"its Config is not a valid config ({type(exc).__name__}: {first_line(exc)})"
         if plugin.cls is None and warn:

@@ -16,7 +16,7 @@ from benchbench.nn.checkpoints import CheckpointMeta, read_checkpoint, save_chec
 from benchbench.nn.refiner import PatchRefinerNet
 from benchbench.run.pipeline import Loop
 from benchbench.run.runner import make_predict
-from benchbench.train.trainer import main as train_main
+from benchbench.train.cli import main as train_main
 from support.images import EDGE_XS, edge_image
 from support.inprocess import run_once
 

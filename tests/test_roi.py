@@ -156,11 +156,11 @@ def drawn_frames(n: int, seed: int) -> dict[str, np.ndarray]:
 
 @pytest.mark.slow
 def test_training_learns_drawn_contact_areas_and_resumes(tmp_path, monkeypatch) -> None:
-    import benchbench.train.roi as train_roi
+    import benchbench.training.roi as train_roi
 
     splits = {"train": drawn_frames(48, seed=0), "val": drawn_frames(16, seed=1)}
     monkeypatch.setattr(train_roi, "cached_split", lambda config, split: splits[split])
-    config = train_roi.parse([f"run_dir={tmp_path}", f"export={tmp_path / 'w.pt'}", "epochs=5", "batch=8"])
+    config = train_roi.roi_config([f"run_dir={tmp_path}", f"export={tmp_path / 'w.pt'}", "epochs=5", "batch=8"])
     result = train_roi.train(config)
     assert result["best_val_hit_rate"] >= 0.9
     roi = build_plugin("roi", {"name": "yolov3_tiny", "weights": str(tmp_path / "w.pt")})
@@ -180,20 +180,20 @@ def test_the_shipped_weights_are_a_checkpoint_of_the_detectors_format() -> None:
 
 @pytest.mark.slow
 def test_a_run_folder_of_other_options_is_refused_and_kept(tmp_path, monkeypatch) -> None:
-    import benchbench.train.roi as train_roi
+    import benchbench.training.roi as train_roi
 
     splits = {"train": drawn_frames(8, seed=0), "val": drawn_frames(4, seed=1)}
     monkeypatch.setattr(train_roi, "cached_split", lambda config, split: splits[split])
     base = [f"run_dir={tmp_path}", f"export={tmp_path / 'w.pt'}", "batch=8"]
-    train_roi.train(train_roi.parse([*base, "epochs=1"]))
+    train_roi.train(train_roi.roi_config([*base, "epochs=1"]))
     last = (tmp_path / "last.pt").read_bytes()
     with pytest.raises(SystemExit, match=r"last.pt was trained with other options; pass resume=false"):
-        train_roi.train(train_roi.parse([*base, "epochs=2"]))
+        train_roi.train(train_roi.roi_config([*base, "epochs=2"]))
     assert (tmp_path / "last.pt").read_bytes() == last
     splits["val"] = drawn_frames(4, seed=2)
     with pytest.raises(SystemExit, match=r"last.pt is for roi 'yolov3_tiny' on other data"):
-        train_roi.train(train_roi.parse([*base, "epochs=1"]))
-    result = train_roi.train(train_roi.parse([*base, "epochs=1", "resume=false"]))
+        train_roi.train(train_roi.roi_config([*base, "epochs=1"]))
+    result = train_roi.train(train_roi.roi_config([*base, "epochs=1", "resume=false"]))
     assert result["best_epoch"] == 1
 
 

@@ -18,7 +18,7 @@ from benchbench.nn.checkpoints import (
 )
 from benchbench.nn.lightpointnet import LightPointNet
 from benchbench.nn.safe_load import CheckpointRefused
-from benchbench.train.trainer import compose_config, train
+from benchbench.training.detector import detector_config, train
 from support.inprocess import run_once
 from support.tiny_detectors import tiny_detector
 
@@ -88,17 +88,17 @@ def test_a_payload_in_the_resume_file_stops_training(hostile: tuple[Path, Path],
     out.mkdir()
     (out / "last.pt").write_bytes(path.read_bytes())
     with pytest.raises(SystemExit, match=r"benchbench.train: checkpoint .*last.pt refused"):
-        train(compose_config(["detector=lightpointnet", f"out={out}"]))
+        train(detector_config(["detector=lightpointnet", f"out={out}"]))
     assert not marker.exists()
 
 
 def test_a_payload_in_the_roi_resume_file_stops_its_training(hostile: tuple[Path, Path], tmp_path: Path) -> None:
-    import benchbench.train.roi as train_roi
+    import benchbench.training.roi as train_roi
 
     path, marker = hostile
     (tmp_path / "last.pt").write_bytes(path.read_bytes())
     with pytest.raises(SystemExit, match=r"benchbench.train.roi: checkpoint .*last.pt refused"):
-        train_roi.train(train_roi.parse([f"run_dir={tmp_path}"]))
+        train_roi.train(train_roi.roi_config([f"run_dir={tmp_path}"]))
     assert not marker.exists()
 
 

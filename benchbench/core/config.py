@@ -90,3 +90,10 @@ def unknown_option_message(axis: str, names: Iterable[str], option: str) -> str 
         if option not in fields:
             return f"{axis} {name!r} has no option {option!r}; its options: {', '.join(fields)}"
     return None
+
+
+def plugin_node(cls: type[Plugin], name: str) -> DictConfig:
+    """A plugin class's Config defaults as a typed config node with its entry-point name filled in."""
+    node = OmegaConf.structured(cls.Config)
+    node.name = name
+    return node

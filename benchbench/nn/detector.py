@@ -72,7 +72,7 @@ class TorchPointDetector(LearnedDetector):
     Config: ClassVar[type[PluginConfig]] = LearnedDetectorConfig
     network_class: ClassVar[type[nn.Module]]
     objective: ClassVar[str] = "integral"
-    """How benchbench.train trains it: 'integral' (L1 on points), 'heatmap' (cross-entropy on Gaussian maps), 'blazepose' (two stages)."""
+    """How it is trained: a key of benchbench.training.objectives.OBJECTIVES (integral, heatmap, blazepose)."""
     train_estimate: ClassVar[str] = ""
     """About how long `profile=full` training takes on a 2-core CPU."""
     shipped_weights: ClassVar[Path | None] = None

@@ -14,6 +14,7 @@ from hydra.errors import HydraException
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from benchbench.core.config import plugin_node
 from benchbench.core.registry import get_plugin_class, names
 
 T = TypeVar("T")
@@ -30,19 +31,12 @@ class Group:
     """The names there are."""
 
 
-def plugin_node(axis: str, name: str) -> DictConfig:
-    """A plugin's Config defaults as a typed node with its name filled in."""
-    node = OmegaConf.structured(get_plugin_class(axis, name).Config)
-    node.name = name
-    return node
-
-
 def plugin_group(axis: str, default: str, keep: Callable[[str], bool] = lambda name: True) -> Group:
     """The plugins of an axis (those `keep` accepts) as a group."""
     def node(name: str) -> DictConfig:
         if name not in names(axis) or not keep(name):
             raise KeyError(name)
-        return plugin_node(axis, name)
+        return plugin_node(get_plugin_class(axis, name), name)
 
     return Group(default, node, lambda: sorted(n for n in names(axis) if keep(n)))
 
