@@ -50,9 +50,9 @@ def test_refiner_none_gives_the_rows_of_a_loop_without_a_refiner(labelme_root: P
 def test_the_default_run_has_no_refiner_figures(labelme_root: Path, tmp_path: Path) -> None:
     record = run_once(tmp_path, "dataset=labelme", f"dataset.root={labelme_root}", "detector=template_line",
                       "tracker=none")
-    assert record["status"] == "ok", record.get("error")
-    assert record["axes"]["refiner"] == "none"
-    assert not any(key.startswith("refiner.") for key in record["metrics"])
+    assert record.status == "ok", record.error
+    assert record.axes["refiner"] == "none"
+    assert not any(key.startswith("refiner.") for key in record.metrics)
 
 
 @pytest.mark.skipif(not SHIPPED.is_file(), reason="no shipped patch refiner weights")
@@ -60,15 +60,15 @@ def test_the_shipped_refiner_is_counted_keyed_and_keeps_nan_points(labelme_root:
     overrides = ["dataset=labelme", f"dataset.root={labelme_root}", "detector=template_line", "tracker=none"]
     plain = run_once(tmp_path / "plain", *overrides)
     refined = run_once(tmp_path / "refined", *overrides, "refiner=patch")
-    assert plain["status"] == refined["status"] == "ok", refined.get("error")
+    assert plain.status == refined.status == "ok", refined.error
     refiner = build_plugin("refiner", {"name": "patch"})
     own = refiner.complexity()
-    assert refined["metrics"]["refiner.params"] == own["params"] > 0
+    assert refined.metrics["refiner.params"] == own["params"] > 0
     # template_line counts no MACs of its own: the run's are the refiner's
-    assert "macs" not in plain["metrics"]
-    assert refined["metrics"]["macs"] == own["macs"] > 0
-    assert refined["fingerprints"]["refiner"] == refiner.fingerprint() != ""
-    assert refined["key"] != plain["key"]
+    assert "macs" not in plain.metrics
+    assert refined.metrics["macs"] == own["macs"] > 0
+    assert refined.fingerprints["refiner"] == refiner.fingerprint() != ""
+    assert refined.key != plain.key
     points = np.array([[[100.0, 160.0], [np.nan, np.nan], [180.0, 160.0]]], np.float32)
     out = refiner.refine(edge_image()[None], points)
     assert np.isnan(out[0, 1]).all() and np.isfinite(out[0, [0, 2]]).all()

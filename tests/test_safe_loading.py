@@ -60,8 +60,8 @@ def test_a_payload_fails_the_run_with_one_line(hostile: tuple[Path, Path], label
     path, marker = hostile
     record = run_once(tmp_path / "results", "dataset=labelme", f"dataset.root={labelme_root}", "dataset.split=test",
                       "detector=lightpointnet", f"detector.weights={path}")
-    assert record["status"] == "failed"
-    assert record["error"].startswith(f"CheckpointRefused: checkpoint {path} refused") and "\n" not in record["error"]
+    assert record.status == "failed"
+    assert record.error.startswith(f"CheckpointRefused: checkpoint {path} refused") and "\n" not in record.error
     assert not marker.exists()
 
 
