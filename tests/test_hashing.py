@@ -10,7 +10,6 @@ import numpy as np
 import torch
 
 from benchbench.core.hashing import KEY_CHARS, Digest, canonical_json, file_fingerprint, fingerprint_of, key_of
-from benchbench.data.cache import params_hash
 from benchbench.data.synthetic.sequence_gen import sequences_root
 from benchbench.data.synthetic.sequences import SequencesSpec
 from benchbench.data.synthetic.stills import StillsSpec
@@ -51,12 +50,11 @@ def test_canonical_json_sorts_keys_and_drops_spaces() -> None:
     assert key_of(value) == fingerprint_of(value)[:KEY_CHARS]
 
 
-def test_params_hash_keeps_the_cache_folders_the_reference_records_name() -> None:
+def test_cache_folders_keep_the_names_the_reference_records_hold() -> None:
     # results/records name these folders in their dataset fingerprints
     assert StillsSpec().folder("/cache").name == "stills-7458516eb5332a56"
     assert swing_folder(StillsSpec(), "test", 7, "/cache").name == "swing-17b3f78df959663a"
     assert sequences_root(SequencesSpec(), "/cache").name == "sequences-7cd2fc7d168d1cc7"
-    assert params_hash({"a": 1}) == hashlib.sha256(b'{"a":1}').hexdigest()[:KEY_CHARS]
 
 
 def test_network_hash_keeps_the_names_of_cached_exports() -> None:

@@ -11,18 +11,13 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
-from benchbench.core.hashing import Digest, file_fingerprint
+from benchbench.core.hashing import file_fingerprint
 
 META = "meta.json"
 """The generation parameters and counts of a generated folder of stills or swing sets."""
 MANIFEST = "manifest.json"
 """Written last into a generated folder: every file's size, modification time and SHA-256. A
 folder is complete when it has one, and trusted while every file it lists is unchanged."""
-
-
-def params_hash(params: dict[str, Any]) -> str:
-    """Short stable hash of JSON-able generation parameters."""
-    return Digest(json.dumps(params, sort_keys=True, separators=(",", ":"))).key()
 
 
 def without_defaults(key: dict[str, Any], **defaults: Any) -> dict[str, Any]:

@@ -28,7 +28,8 @@ from PIL import Image
 
 from benchbench.core.problems import Problem, raise_if_any
 from benchbench.core.keypoints import POINT_NAMES
-from benchbench.data.values import box_problem, is_finite_number, is_number, outside_problem, positive_problem
+from benchbench.core.ranges import is_finite_number, is_number
+from benchbench.data.values import box_problem, outside_problem, positive_problem
 
 IMAGE_SUFFIXES: tuple[str, ...] = (".png", ".jpg", ".jpeg", ".bmp")
 EXTRA_KEY = "benchbench"

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from benchbench.core.ranges import is_finite_number, is_number
+from benchbench.core.ranges import is_finite_number
 
 COORDINATE_MARGIN_PX = 0.5
 """How far beyond the outermost pixel centres (0 and W-1) a point may lie: to the image's own

@@ -17,7 +17,7 @@ import cv2
 import numpy as np
 
 from benchbench.core.contracts import Dataset, LearnedDetector, Sample
-from benchbench.core.hashing import KEY_CHARS, Digest, file_fingerprint
+from benchbench.core.hashing import KEY_CHARS, file_fingerprint, fingerprint_of
 from benchbench.core.paths import atomic_path
 from benchbench.deploy.export import INPUT_NAME, usable_onnx
 
@@ -178,8 +178,7 @@ INT8_KEY = "benchbench.int8_key"
 
 def int8_key(model: Path, settings: QuantSettings, calibration: CalibrationData) -> str:
     """Hex sha256 of what makes an int8 model: the fp32 file, the quantisation settings and the calibration data."""
-    return Digest(json.dumps({"model": file_fingerprint(model), "settings": asdict(settings),
-                              "calibration": calibration.key}, sort_keys=True)).hex()
+    return fingerprint_of({"model": file_fingerprint(model), "settings": asdict(settings), "calibration": calibration.key})
 
 
 def quantized_path(model: Path, settings: QuantSettings, key: str) -> Path:

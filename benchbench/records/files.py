@@ -7,7 +7,7 @@ import os
 from pathlib import Path
 from typing import Any, Iterable
 
-from benchbench.core.hashing import Digest
+from benchbench.core.hashing import key_of
 from benchbench.core.paths import atomic_path
 from benchbench.records.record import STATUSES, RunRecord, record_problem
 
@@ -20,8 +20,7 @@ FAILED_BESIDE = ".failed.json"
 def run_key(config: dict[str, Any], fingerprints: dict[str, str]) -> str:
     """Hash of the config (less volatile keys) and the content fingerprints of data and weights."""
     stable = {k: v for k, v in config.items() if k not in VOLATILE_KEYS}
-    blob = json.dumps({"config": stable, "fingerprints": fingerprints}, sort_keys=True, default=str)
-    return Digest(blob).key()
+    return key_of({"config": stable, "fingerprints": fingerprints})
 
 
 def records_dir(output_dir: str | Path) -> Path:

@@ -9,7 +9,6 @@ exported in fp16 as the RoI plugin's weights.
 
 from __future__ import annotations
 
-import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Iterator, Sequence
@@ -22,7 +21,7 @@ from tqdm import tqdm
 
 from benchbench.core.config import build_plugin
 from benchbench.core.contracts import Sample, TrainableRoi
-from benchbench.core.hashing import Digest
+from benchbench.core.hashing import Digest, key_of
 from benchbench.core.paths import atomic_path, cache_dir
 from benchbench.core.registry import find_plugin
 from benchbench.metrics.roi import roi_hit_rate
@@ -97,8 +96,8 @@ def frames_to_arrays(samples: Iterator[Sample], size: int = INPUT_SIZE) -> dict[
 def cached_split(config: RoiTrainConfig, split: str) -> dict[str, np.ndarray]:
     """One split of the dataset as 416×416 arrays, generated once and cached by its config and content."""
     dataset = build_plugin("dataset", {**config.dataset, "split": split})
-    key = Digest(json.dumps({"dataset": OmegaConf.to_container(OmegaConf.structured(dataset.config)),
-                             "fp": dataset.fingerprint(), "size": INPUT_SIZE}, sort_keys=True, default=str)).key()
+    key = key_of({"dataset": OmegaConf.to_container(OmegaConf.structured(dataset.config)),
+                  "fp": dataset.fingerprint(), "size": INPUT_SIZE})
     path = cache_dir() / "train_roi" / "frames" / f"{split}_{key}.npz"
     if path.exists():
         with np.load(path) as data:

@@ -9,7 +9,8 @@ import numpy as np
 from tqdm import tqdm
 
 from benchbench.core import paths
-from benchbench.data.cache import cached_folder, params_hash, without_defaults
+from benchbench.core.hashing import key_of
+from benchbench.data.cache import cached_folder, without_defaults
 from benchbench.data.synthetic.geometry import DEFAULT_WHEEL_POINT
 from benchbench.data.sequence_layout import SequenceWriter, gt_row
 from benchbench.data.synthetic.sequences import SequencePlan, SequencesSpec, plan_sequence
@@ -25,7 +26,7 @@ def sequences_root(spec: SequencesSpec, cache_dir: str | Path | None = None) -> 
     """The cache folder holding one subfolder per named sequence of this spec."""
     key = without_defaults({**dataclasses.asdict(spec), "version": GENERATOR_VERSION}, wheel_point=DEFAULT_WHEEL_POINT)
     key.pop("names")
-    return paths.cache_dir(cache_dir) / "synthetic" / f"sequences-{params_hash(key)}"
+    return paths.cache_dir(cache_dir) / "synthetic" / f"sequences-{key_of(key)}"
 
 
 def _plan(spec: SequencesSpec, name: str) -> SequencePlan:

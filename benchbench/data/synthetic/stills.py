@@ -16,7 +16,8 @@ import numpy as np
 from tqdm import tqdm
 
 from benchbench.core import paths
-from benchbench.data.cache import (MANIFEST, META, cached_folder, generation_lock, manifest_problem, params_hash,
+from benchbench.core.hashing import key_of
+from benchbench.data.cache import (MANIFEST, META, cached_folder, generation_lock, manifest_problem,
                                    without_defaults)
 from benchbench.data.labelme import write_sample
 from benchbench.data.synthetic.crops import centred_box, crop_boxes
@@ -54,7 +55,7 @@ class StillsSpec:
 
     def folder(self, cache_dir: str | Path | None = None, kind: str = "crop") -> Path:
         """The cache folder of this set's crops, <cache>/synthetic/stills-<hash>, or of its full frames (…-full)."""
-        name = f"stills-{params_hash(self.key())}"
+        name = f"stills-{key_of(self.key())}"
         return paths.cache_dir(cache_dir) / "synthetic" / (name if kind == "crop" else f"{name}-full")
 
 

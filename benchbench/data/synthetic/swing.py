@@ -15,7 +15,8 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from benchbench.data.cache import cached_folder, params_hash
+from benchbench.core.hashing import key_of
+from benchbench.data.cache import cached_folder
 from benchbench.data.labelme import write_sample
 from benchbench.data.synthetic.crops import crop_boxes
 from benchbench.data.synthetic.projection import frame_keypoints
@@ -52,7 +53,7 @@ def swing_key(spec: StillsSpec, split: str, shifts: int) -> dict[str, Any]:
 def swing_folder(spec: StillsSpec, split: str, shifts: int, cache_dir: str | Path | None = None) -> Path:
     """The cache folder of the swing sets of one split: beside the stills, keyed on them and the shifts."""
     key = swing_key(spec, split, shifts)
-    return spec.folder(cache_dir).parent / f"swing-{params_hash(key)}"
+    return spec.folder(cache_dir).parent / f"swing-{key_of(key)}"
 
 
 def render_swing(spec: StillsSpec, index: int, shifts: int, root: Path, split: str) -> int:
