@@ -62,13 +62,16 @@ def _atomic_torch_save(obj: Any, path: Path) -> None:
         torch.save(obj, tmp)
 
 
+def stored_weights(state_dict: dict[str, torch.Tensor], half: bool) -> dict[str, torch.Tensor]:
+    """A detached CPU copy of a state dict, its floating-point tensors in fp16 if `half`."""
+    return {k: (v.detach().to(torch.float16) if half and v.is_floating_point() else v.detach()).cpu().clone()
+            for k, v in state_dict.items()}
+
+
 def save_checkpoint(path: str | Path, network: nn.Module, meta: CheckpointMeta, half: bool = False,
                     **state: Any) -> Path:
     """Write network weights (fp16 storage if `half`) with their metadata, plus any resume `state`."""
-    weights = {
-        k: (v.detach().to(torch.float16) if half and v.is_floating_point() else v.detach()).cpu().clone()
-        for k, v in network.state_dict().items()
-    }
+    weights = stored_weights(network.state_dict(), half)
     meta.storage_dtype = "float16" if half else "float32"
     meta.network_class = network_class_name(network)
     payload = {"meta": asdict(meta), "state_dict": weights, **state}
@@ -155,9 +158,7 @@ def export_weights(source: str | Path, target: str | Path, half: bool = True) ->
     training machine in its metadata (the cache, the home folder) become <cache> and ~, so shipped weights name
     none of them."""
     payload = read_checkpoint(source)
-    weights = {
-        k: (v.to(torch.float16) if half and v.is_floating_point() else v) for k, v in payload["state_dict"].items()
-    }
+    weights = stored_weights(payload["state_dict"], half)
     meta = portable(dict(payload["meta"]), {str(cache_dir().resolve()): "<cache>", str(Path.home()): "~"})
     meta["storage_dtype"] = "float16" if half else meta.get("storage_dtype", "float32")
     out = Path(target)
