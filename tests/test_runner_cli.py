@@ -8,6 +8,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from benchbench.core.registry import PIPELINE_AXES
+from benchbench.run.__main__ import CONF_DIR
+from benchbench.run.schema import default_choices
 from support.venvs import run_benchbench
 
 EXAMPLE = ["detector=example_edges", "tracker=example_shift", "corruption=example_roll"]
@@ -26,8 +29,14 @@ def data_args(root: Path, out: Path) -> list[str]:
 def test_help_explains_axes_and_examples(plugin_python, tmp_path):
     result = run_benchbench(plugin_python, "--help", cwd=tmp_path)
     assert result.returncode == 0
-    for word in ("dataset=NAME", "corruption=NAME", "detector=NAME", "tracker=NAME", "backend=NAME", "-m", "Examples"):
+    for word in ("-m", "Examples"):
         assert word in result.stdout
+    # every axis in pipeline order, each with the plugin config.yaml runs where the command names none
+    axes = [line.split() for line in result.stdout.splitlines() if line.startswith("  ") and "=NAME" in line.split()[0]]
+    assert [words[0] for words in axes] == [f"{axis}=NAME" for axis in PIPELINE_AXES]
+    defaults = default_choices(CONF_DIR)
+    for words in axes:
+        assert words[-1] == f"{', '.join(defaults[words[0].removesuffix('=NAME')])})"
 
 
 def test_list_shows_the_example_with_its_distribution(plugin_python, tmp_path):

@@ -9,8 +9,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from benchbench.core.registry import AXES, LoadedPlugin, PluginError, unknown_name_message
-from benchbench.run.schema import register_configs
+from benchbench.core.registry import AXES, PIPELINE_AXES, LoadedPlugin, PluginError, unknown_name_message
+from benchbench.run.schema import OutputConfig, RunSchema, default_choices, register_configs
 
 CONF_DIR = Path(importlib.import_module("benchbench_conf").__file__).resolve().parent
 """conf/ of the project, installed as the package benchbench_conf."""
@@ -25,21 +25,16 @@ Runs point detection and tracking on a dataset and writes one JSON record per ru
 (<output.dir>/runs/<time>_<detector>_<tracker>_<corruption>_p<pid>/predictions.csv).
 
 Axes (one plugin each; `python -m benchbench.list` shows every installed plugin):
-  dataset=NAME      where the images come from        (default: synthetic_stills)
-  corruption=NAME   what harsh conditions do to them   (default: none)
-  roi=NAME          how full frames are cropped        (default: ground_truth)
-  detector=NAME     finds P_w, P_r1, P_r2 per frame    (default: lightpointnet)
-  backend=NAME      runs a learned detector            (default: pytorch)
-  tracker=NAME      checks and corrects over time      (default: rule_engine)
+{axes}
 Each plugin's own options are AXIS.OPTION=VALUE, e.g. corruption.severity=5.
 
 Run options:
-  seed=0            seed of every random choice (corruptions, data)
+  seed={seed:<13}seed of every random choice (corruptions, data)
   limit=N           use the first N samples only
-  batch_size=16     images per detector call
+  batch_size={batch_size:<7}images per detector call
   force=true        rerun even if an ok record with the same key exists (default: skip it);
                     a failed rerun keeps the ok record and is recorded beside it (<key>.failed.json)
-  output.dir=DIR    where records and run folders go (default: results)
+  output.dir=DIR    where records and run folders go (default: {output_dir})
   output.video=true also write a video of the tracked points (sequences)
   speed.enabled=false  skip the latency / throughput measurement
 
@@ -59,6 +54,31 @@ Examples:
   python -m benchbench dataset=synthetic_sequences tracker=rule_engine,kalman -m
   python -m benchbench.report results      # tables from every record under results/
 """
+
+
+AXIS_ROLES: dict[str, str] = {
+    "dataset": "where the images come from",
+    "corruption": "what harsh conditions do to them",
+    "roi": "how full frames are cropped",
+    "detector": "finds P_w, P_r1, P_r2 per frame",
+    "refiner": "moves the points by the full-resolution crop",
+    "backend": "runs a learned detector",
+    "tracker": "checks and corrects over time",
+}
+"""What each axis does in the pipeline, for the help text."""
+
+
+def axes_help() -> str:
+    """One line per axis in pipeline order: its role and the plugin config.yaml runs by default."""
+    defaults = default_choices(CONF_DIR)
+    return "\n".join(f"  {axis + '=NAME':<18}{AXIS_ROLES[axis]:<46}(default: {', '.join(defaults[axis])})"
+                     for axis in PIPELINE_AXES)
+
+
+def help_text() -> str:
+    """The command's help, its defaults read from config.yaml and the run schema."""
+    return HELP.format(axes=axes_help(), presets=presets(), seed=RunSchema.seed, batch_size=RunSchema.batch_size,
+                       output_dir=OutputConfig.dir)
 
 
 def presets() -> str:
@@ -146,7 +166,7 @@ def main() -> int:
     """Parse the command line, run the runs, and return the exit status."""
     argv = sys.argv[1:]
     if "-h" in argv or "--help" in argv:
-        print(HELP.format(presets=presets()))
+        print(help_text())
         return 0
     try:
         loaded = register_configs()
