@@ -37,7 +37,7 @@ def test_overrides_take_hydras_grammar_onto_typed_configs() -> None:
 @pytest.mark.parametrize("args, message", [
     (["profile.epochs=many"], r"profile.epochs=many: Value 'many'"),
     (["profile.nope=1"], r"profile.nope=1: Key 'nope' not in 'TrainProfile'"),
-    (["detector=template_line"], r"unknown detector 'template_line'; available: blazepose, lightpointnet, lightpointnet_skip"),
+    (["detector=template_line"], r"unknown detector 'template_line'; available: blazepose, lightpointnet, lightpointnet_clean, lightpointnet_skip"),
     (["profile=slow"], r"unknown profile 'slow'; available: quick, full, paper, budget"),
     (["seed=0,1"], r"seed=0,1: a training command takes KEY=VALUE, one value per key"),
 ])

@@ -29,6 +29,19 @@ class AugmentEntry:
     params: dict[str, Any] = field(default_factory=dict)
     """Fields of the corruption's own Config to override (e.g. {max_deg: [1, 2, 3, 4, 5]})."""
 
+    def override(self) -> str:
+        """The entry as one element of a command line's `augment.entries=[...]`."""
+        return f"{{name:{self.name},p:{self.p},severity:{_flow(self.severity)},params:{_flow(self.params)}}}"
+
+
+def _flow(value: Any) -> str:
+    """A value in Hydra's override grammar (lists and dicts inline, booleans lower case)."""
+    if isinstance(value, dict):
+        return "{" + ",".join(f"{key}:{_flow(item)}" for key, item in value.items()) + "}"
+    if isinstance(value, (list, tuple)):
+        return "[" + ",".join(_flow(item) for item in value) + "]"
+    return str(value).lower() if isinstance(value, bool) else str(value)
+
 
 @dataclass
 class AugmentConfig:
@@ -37,18 +50,22 @@ class AugmentConfig:
     entries: list[AugmentEntry] = field(default_factory=list)
 
 
-def paper_entries() -> list[AugmentEntry]:
-    """The paper's augmented training (Sect. 3.4, 4.7): RoI crops at varied positions, flips,
-    rotation and perspective for camera placement, then, for half the images, one photometric
-    corruption of Fig. 6 at severity 1..3 (the `mixed` corruption)."""
+def geometric_entries() -> list[AugmentEntry]:
+    """The geometric steps of the paper's augmentation (Sect. 3.4): RoI crops at varied positions, flips,
+    rotation and perspective for camera placement; training with these alone is Fig. 13 (a)'s clean training."""
     return [
         # Crops of 256×256 inputs are shifted with black padding; full frames are cropped inside.
         AugmentEntry("random_crop", p=1.0, severity=[1, 5], params={"stay_inside_image": False}),
         AugmentEntry("hflip", p=0.5, severity=[1]),
         AugmentEntry("rotation", p=0.5, severity=[1, 5]),
         AugmentEntry("perspective", p=0.5, severity=[1, 5]),
-        AugmentEntry("mixed", p=0.5, severity=[3], params={"severity_range": [1, 3]}),
     ]
+
+
+def paper_entries() -> list[AugmentEntry]:
+    """The paper's augmented training (Sect. 3.4, 4.7): the geometric steps, then, for half the images, one
+    photometric corruption of Fig. 6 at severity 1..3 (the `mixed` corruption)."""
+    return [*geometric_entries(), AugmentEntry("mixed", p=0.5, severity=[3], params={"severity_range": [1, 3]})]
 
 
 @dataclass

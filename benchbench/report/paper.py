@@ -28,6 +28,9 @@ from benchbench.report.tables import make_table, tab4
 PAPER_VALUES: dict[str, dict[str, Any]] = {
     "fig9.lightpointnet.bin_0_1.P_w": {"value": "≈ 70%", "where": "Fig. 9"},
     "fig13.lightpointnet.bin_0_1.P_w": {"value": "≈ 23–30%", "where": "Fig. 13"},
+    "fig13ab.lightpointnet_clean.clean": {"value": "≈ 70%", "where": "Fig. 9"},
+    "fig13ab.lightpointnet_clean.mixed": {"value": "23.2%", "where": "Fig. 13 (a)"},
+    "fig13ab.lightpointnet.mixed": {"value": "29.7% (+6.5)", "where": "Fig. 13 (b)"},
     "tab5.lightpointnet.params": {"value": "2.86 M", "where": "Tab. 5"},
     "tab5.lightpointnet.macs.paper_counter": {"value": "5.51 G", "where": "Tab. 5 (FLOPs)"},
     "tab5.poseresnet.macs.paper_counter": {"value": "12.90 G", "where": "Tab. 5 (FLOPs)"},
@@ -42,6 +45,10 @@ column prints 5.51 G (LightPointNet) and 12.90 G (PoseResNet), and the pipeline 
 with TensorRT int8 on an embedded GPU (20 FPS in PyTorch). Tab. 4 and the precision table have
 no value here: paper.md shows '–' for them.
 """
+
+FIG13_TRAININGS: tuple[tuple[str, str], ...] = (("(a) trained clean", "lightpointnet_clean"),
+                                                ("(b) trained with corruptions", "lightpointnet"))
+"""Fig. 13's two trainings of LightPointNet: the detector of each (python -m benchbench -m experiment=fig13ab)."""
 
 BIN_POINTS: tuple[str, ...] = ("P_w", "mean3")
 """The points whose x-error bins the Fig. 9 / 13 tables show (the figures add P_r1)."""
@@ -183,6 +190,45 @@ def _bins(summary: Summary, frame: pd.DataFrame, figure: str, corruption: str, o
     summary.headlines(rows)
 
 
+def _first_ok(data: pd.DataFrame, detector: str, metric: str) -> float:
+    """The metric of the detector's first ok record of the plain pipeline (pytorch, no refiner); NaN if none."""
+    if data.empty or metric not in data.columns:
+        return float("nan")
+    mine = data[(data["detector"] == detector) & (data["status"] == "ok")]
+    for column, value in (("backend", "pytorch"), ("refiner", "none")):
+        if column in mine.columns:
+            mine = mine[mine[column].fillna(value) == value]
+    values = pd.to_numeric(mine[metric], errors="coerce").dropna()
+    return float(values.iloc[0]) if len(values) else float("nan")
+
+
+def _fig13ab(summary: Summary, frame: pd.DataFrame, out: Path) -> None:
+    title = "Fig. 13 (a) against (b): LightPointNet trained without and with corruptions"
+    clean, mixed = stills(frame, "none"), stills(frame, "mixed")
+    rows = []
+    for training, detector in FIG13_TRAININGS:
+        on_clean, on_mixed = (_first_ok(data, detector, "bin_0_1.mean3") for data in (clean, mixed))
+        rows.append({"training": training, "detector": detector, "bin_0_1.mean3.clean": on_clean,
+                     "bin_0_1.mean3.mixed": on_mixed, "drop.mean3": on_clean - on_mixed,
+                     "bin_gt_20.mean3.mixed": _first_ok(mixed, detector, "bin_gt_20.mean3")})
+    table = pd.DataFrame(rows).set_index(["training", "detector"])
+    if table.isna().all(axis=None):
+        summary.section(title, [], "no records of lightpointnet_clean or lightpointnet on the test stills "
+                        "(python -m benchbench -m experiment=fig13ab)")
+        return
+    written = write_tables(table, out, "fig13ab", caption="Fig. 13 (a) against (b): mean3 x-errors in 0–1 px on "
+                           "the clean and the corrupted (mixed) test stills, and misses (over 20 px) on the corrupted.")
+    summary.section(title, written, "mean3: the three points' share of x-errors in 0–1 px; drop: clean less mixed.")
+    summary.headlines([
+        ("mean3 in 0–1 px, clean stills", "detector=lightpointnet_clean", _percent(table["bin_0_1.mean3.clean"].iloc[0]),
+         "fig13ab.lightpointnet_clean.clean"),
+        ("mean3 in 0–1 px, corruption=mixed", "detector=lightpointnet_clean",
+         _percent(table["bin_0_1.mean3.mixed"].iloc[0]), "fig13ab.lightpointnet_clean.mixed"),
+        ("mean3 in 0–1 px, corruption=mixed", "detector=lightpointnet", _percent(table["bin_0_1.mean3.mixed"].iloc[1]),
+         "fig13ab.lightpointnet.mixed"),
+    ])
+
+
 def _tab4(summary: Summary, frame: pd.DataFrame, out: Path) -> None:
     title = "Tab. 4: implausible detections per sequence, detector and tracker"
     try:
@@ -259,6 +305,7 @@ def write_paper(roots: list[Path], out: Path, figures: bool = True, progress: bo
     steps: list[tuple[str, Callable[[], None]]] = [
         ("Fig. 9", lambda: _bins(summary, frame, "Fig. 9", "none", out, figures)),
         ("Fig. 13", lambda: _bins(summary, frame, "Fig. 13", "mixed", out, figures)),
+        ("Fig. 13 (a), (b)", lambda: _fig13ab(summary, frame, out)),
         ("Tab. 4", lambda: _tab4(summary, frame, out)),
         ("Tab. 5", lambda: _tab5(summary, frame, out)),
         ("precision", lambda: _precision(summary, frame, out)),
