@@ -2,6 +2,8 @@
 
 from pathlib import Path
 
+import pandas as pd
+
 from benchbench.report.paper import PAPER_VALUES, write_paper
 from benchbench.report.cli import main
 
@@ -11,9 +13,9 @@ RESULTS = Path(__file__).resolve().parents[1] / "results"
 def test_paper_writes_every_table_and_sets_paper_values_beside_measured_ones(tmp_path, capsys):
     assert main([str(RESULTS), "--paper", "--out", str(tmp_path)]) == 0
     progress = capsys.readouterr().err  # nothing long is silent: bars for the records and the tables
-    assert "reading records" in progress and "writing tables" in progress and "5/5" in progress
+    assert "reading records" in progress and "writing tables" in progress and "6/6" in progress
     summary = (tmp_path / "paper.md").read_text()
-    for title in ("## Fig. 9", "## Fig. 13", "## Tab. 4", "## Tab. 5", "## Precision"):
+    for title in ("## Fig. 9", "## Fig. 13", "## Fig. 13 (a) against (b)", "## Tab. 4", "## Tab. 5", "## Precision"):
         assert title in summary
     assert "no records for" not in summary
     # a measured value and the paper's in one row
@@ -21,13 +23,17 @@ def test_paper_writes_every_table_and_sets_paper_values_beside_measured_ones(tmp
     assert any("lightpointnet" in line and "%" in line.split("|")[3] and "≈ 70% (paper)" in line
                for line in summary.splitlines())
     assert "| – | – |" in summary  # rows the paper gives no value for
-    for stem in ("fig9_bins", "fig13_bins", "tab4", "tab5", "precision"):
+    for stem in ("fig9_bins", "fig13_bins", "fig13ab", "tab4", "tab5", "precision"):
         for suffix in (".md", ".tex", ".csv"):
             assert (tmp_path / f"{stem}{suffix}").stat().st_size > 0
     for figure in ("fig9_bins_P_w", "fig13_bins_mean3"):
         for suffix in (".pdf", ".svg", ".png"):
             assert (tmp_path / f"{figure}{suffix}").stat().st_size > 0
     assert set(PAPER_VALUES) and all(v["value"] in summary for v in PAPER_VALUES.values())
+    # Fig. 13 (a) against (b): the clean-trained network loses more to the corruptions than the augmented one
+    trainings = pd.read_csv(tmp_path / "fig13ab.csv").set_index("detector")
+    drop = trainings["Δ bin_0_1.mean3"]
+    assert drop["lightpointnet_clean"] < drop["lightpointnet"] < 0
 
 
 def test_missing_records_are_named_not_a_crash(tmp_path):

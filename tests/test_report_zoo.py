@@ -32,7 +32,7 @@ def test_the_command_prints_the_page(tmp_path: Path) -> None:
 def test_every_detector_has_its_weights_size_accuracy_and_speed() -> None:
     page = PAGE.read_text()
     sections = {part.split("\n", 1)[0]: part for part in page.split("\n## ")[1:]}
-    assert set(sections) == {"blazepose", "lightpointnet", "lightpointnet_skip", "poseresnet", "receptionnet",
+    assert set(sections) == {"blazepose", "lightpointnet", "lightpointnet_clean", "lightpointnet_skip", "poseresnet", "receptionnet",
                              "template_line"}
     shipped = REPO / "plugins" / "detectors" / "weights" / "lightpointnet.pt"
     assert f"`plugins/detectors/weights/lightpointnet.pt` ({shipped.stat().st_size / 1e6:.1f} MB)" \

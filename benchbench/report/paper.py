@@ -208,9 +208,9 @@ def _fig13ab(summary: Summary, frame: pd.DataFrame, out: Path) -> None:
     rows = []
     for training, detector in FIG13_TRAININGS:
         on_clean, on_mixed = (_first_ok(data, detector, "bin_0_1.mean3") for data in (clean, mixed))
-        rows.append({"training": training, "detector": detector, "bin_0_1.mean3.clean": on_clean,
-                     "bin_0_1.mean3.mixed": on_mixed, "drop.mean3": on_clean - on_mixed,
-                     "bin_gt_20.mean3.mixed": _first_ok(mixed, detector, "bin_gt_20.mean3")})
+        rows.append({"training": training, "detector": detector, f"bin_0_1.mean3{VARIANT}clean": on_clean,
+                     f"bin_0_1.mean3{VARIANT}mixed": on_mixed, "Δ bin_0_1.mean3": on_mixed - on_clean,
+                     f"bin_gt_20.mean3{VARIANT}mixed": _first_ok(mixed, detector, "bin_gt_20.mean3")})
     table = pd.DataFrame(rows).set_index(["training", "detector"])
     if table.isna().all(axis=None):
         summary.section(title, [], "no records of lightpointnet_clean or lightpointnet on the test stills "
@@ -218,13 +218,13 @@ def _fig13ab(summary: Summary, frame: pd.DataFrame, out: Path) -> None:
         return
     written = write_tables(table, out, "fig13ab", caption="Fig. 13 (a) against (b): mean3 x-errors in 0–1 px on "
                            "the clean and the corrupted (mixed) test stills, and misses (over 20 px) on the corrupted.")
-    summary.section(title, written, "mean3: the three points' share of x-errors in 0–1 px; drop: clean less mixed.")
+    summary.section(title, written, "mean3: the three points' share of x-errors in 0–1 px; Δ: mixed less clean.")
     summary.headlines([
-        ("mean3 in 0–1 px, clean stills", "detector=lightpointnet_clean", _percent(table["bin_0_1.mean3.clean"].iloc[0]),
+        ("mean3 in 0–1 px, clean stills", "detector=lightpointnet_clean", _percent(table[f"bin_0_1.mean3{VARIANT}clean"].iloc[0]),
          "fig13ab.lightpointnet_clean.clean"),
         ("mean3 in 0–1 px, corruption=mixed", "detector=lightpointnet_clean",
-         _percent(table["bin_0_1.mean3.mixed"].iloc[0]), "fig13ab.lightpointnet_clean.mixed"),
-        ("mean3 in 0–1 px, corruption=mixed", "detector=lightpointnet", _percent(table["bin_0_1.mean3.mixed"].iloc[1]),
+         _percent(table[f"bin_0_1.mean3{VARIANT}mixed"].iloc[0]), "fig13ab.lightpointnet_clean.mixed"),
+        ("mean3 in 0–1 px, corruption=mixed", "detector=lightpointnet", _percent(table[f"bin_0_1.mean3{VARIANT}mixed"].iloc[1]),
          "fig13ab.lightpointnet.mixed"),
     ])
 
