@@ -118,8 +118,8 @@ def test_the_paper_tables_are_one_tabular_in_one_size_rows_by_detector(paper_tab
     assert header.count("0--1 px") == 2 and "\\multicolumn{4}{c}{P$_w$ x-error (\\%)}" in header
     body = fig9.split("\\midrule")[1].split("\\bottomrule")[0]
     detectors = [line.split(" & ")[0] for line in body.strip().splitlines()]
-    assert detectors == ["blazepose", "lightpointnet", "lightpointnet\\_skip", "poseresnet", "receptionnet",
-                         "template\\_line"]
+    assert detectors == ["blazepose", "lightpointnet", "lightpointnet\\_clean", "lightpointnet\\_skip", "poseresnet",
+                         "receptionnet", "template\\_line"]
     assert "corruption=none, tracker=none" in fig9 and "samples=767" in fig9  # all full test split
 
 
