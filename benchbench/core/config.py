@@ -97,3 +97,18 @@ def plugin_node(cls: type[Plugin], name: str) -> DictConfig:
     node = OmegaConf.structured(cls.Config)
     node.name = name
     return node
+
+
+def command_line_text(value: Any) -> str:
+    """A value as it is written on the command line."""
+    if dataclasses.is_dataclass(value):
+        return getattr(value, "name", type(value).__name__)
+    if isinstance(value, str):
+        return value or "''"
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, list):
+        return "[" + ",".join(command_line_text(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ",".join(f"{k}:{command_line_text(v)}" for k, v in value.items()) + "}"
+    return str(value)

@@ -13,7 +13,7 @@ from typing import Any, Iterable, Mapping
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from benchbench.core.config import build_plugin
+from benchbench.core.config import build_plugin, command_line_text
 from benchbench.core.contracts import Corruption
 
 
@@ -31,16 +31,8 @@ class AugmentEntry:
 
     def override(self) -> str:
         """The entry as one element of a command line's `augment.entries=[...]`."""
-        return f"{{name:{self.name},p:{self.p},severity:{_flow(self.severity)},params:{_flow(self.params)}}}"
-
-
-def _flow(value: Any) -> str:
-    """A value in Hydra's override grammar (lists and dicts inline, booleans lower case)."""
-    if isinstance(value, dict):
-        return "{" + ",".join(f"{key}:{_flow(item)}" for key, item in value.items()) + "}"
-    if isinstance(value, (list, tuple)):
-        return "[" + ",".join(_flow(item) for item in value) + "]"
-    return str(value).lower() if isinstance(value, bool) else str(value)
+        return (f"{{name:{self.name},p:{command_line_text(self.p)},severity:{command_line_text(self.severity)},"
+                f"params:{command_line_text(self.params)}}}")
 
 
 @dataclass

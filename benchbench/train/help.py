@@ -8,6 +8,7 @@ import inspect
 import textwrap
 from typing import Any, Mapping
 
+from benchbench.core.config import command_line_text
 from benchbench.training.overrides import Group
 
 WIDTH = 100
@@ -33,21 +34,6 @@ def default_of(option: dataclasses.Field) -> Any:
     if option.default_factory is not dataclasses.MISSING:
         return option.default_factory()
     return option.default
-
-
-def shown(value: Any) -> str:
-    """A value as it is written on the command line."""
-    if dataclasses.is_dataclass(value):
-        return getattr(value, "name", type(value).__name__)
-    if isinstance(value, str):
-        return value or "''"
-    if isinstance(value, bool):
-        return str(value).lower()
-    if isinstance(value, list):
-        return "[" + ",".join(shown(v) for v in value) + "]"
-    if isinstance(value, dict):
-        return "{" + ",".join(f"{k}:{shown(v)}" for k, v in value.items()) + "}"
-    return str(value)
 
 
 def entry(key: str, doc: str) -> str:
@@ -80,7 +66,7 @@ def options_help(schema: type, groups: Mapping[str, Group], prefix: str = "") ->
             lines += [entry(f"{key}.KEY=VALUE", doc)] if doc else []
             lines += options_help(type(value), {}, f"{key}.")
             continue
-        lines.append(entry(f"{key}={shown(value)}", doc))
+        lines.append(entry(f"{key}={command_line_text(value)}", doc))
     return lines
 
 
@@ -94,7 +80,7 @@ def presets_help(groups: Mapping[str, Group]) -> list[str]:
         base = type(node)()
         for name in group.choices():
             preset = group.node(name)
-            changed = [f"{f.name}={shown(getattr(preset, f.name))}" for f in dataclasses.fields(preset)
+            changed = [f"{f.name}={command_line_text(getattr(preset, f.name))}" for f in dataclasses.fields(preset)
                        if getattr(preset, f.name) != getattr(base, f.name)]
             lines.append(entry(f"{key}={name}", " ".join(changed) or "the defaults"))
     return lines
