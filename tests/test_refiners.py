@@ -16,6 +16,8 @@ from benchbench.nn.checkpoints import CheckpointMeta, read_checkpoint, save_chec
 from benchbench.nn.refiner import PatchRefinerNet
 from benchbench.run.pipeline import Loop
 from benchbench.run.runner import make_predict
+from benchbench.training.cascade import cascade_centres, cascade_file
+from benchbench.training.splits import load_split
 from benchbench.train.cli import main as train_main
 from support.images import EDGE_XS, edge_image
 from support.inprocess import run_once
@@ -111,16 +113,63 @@ def test_a_refiner_trained_on_drawn_edges_moves_points_towards_them(labelme_root
         assert after < 0.6 * before, (offset, after)
 
 
-def test_the_refiner_on_onnx_runtime_gives_the_points_of_pytorch(tmp_path: Path) -> None:
+def test_cascade_centres_are_the_detectors_points_where_they_are_near_the_truth() -> None:
+    truth = np.zeros((400, 3, 2), np.float32)
+    detected = truth + np.array([0.5, -0.5], np.float32)
+    detected[:, 1] = [7.0, 0.0]      # P_r1 too far to hold its truth in the patch
+    detected[:, 2] = np.nan          # P_r2 missed
+    centres = cascade_centres(truth, detected, reach=5.0, jitter=0.25, rng=np.random.default_rng(0))
+    assert np.abs(centres[:, 0] - detected[:, 0]).max() <= 0.25
+    assert np.abs(centres[:, 0] - detected[:, 0]).std() > 0.05
+    for k in (1, 2):
+        assert np.abs(centres[:, k]).max() <= 5.0 and np.abs(centres[:, k]).std() > 1.0
+
+
+def test_training_from_a_detectors_own_points_with_a_context_patch(labelme_root: Path, tmp_path: Path) -> None:
+    assert train_on_drawn_edges(labelme_root, tmp_path, "max_steps=1", "cascade=[lightpointnet]", "context=32",
+                                "y_weight=0.25") == 0
+    meta = read_checkpoint(tmp_path / "best.pt")["meta"]
+    assert meta["config"]["context"] == 32 and meta["train"]["options"]["cascade"] == ["lightpointnet"]
+    # the detector's points on the training crops are kept, and are its own predictions
+    detector = build_plugin("detector", {"name": "lightpointnet"})
+    split = load_split({"name": "labelme", "root": str(labelme_root)}, "train")
+    kept = np.load(cascade_file(detector.fingerprint(), split.fingerprint))
+    np.testing.assert_allclose(kept, detector.predict(split.images), atol=1e-3)
+    refiner = build_plugin("refiner", {"name": "patch", "weights": str(tmp_path / "best.pt")})
+    assert refiner.net.channels == 6 and refiner.complexity()["macs"] > 0
+    with pytest.raises(SystemExit, match="other options"):
+        train_on_drawn_edges(labelme_root, tmp_path, "max_steps=2", "cascade=[lightpointnet]", "context=32")
+
+
+def test_a_cascade_refuses_a_detector_fitted_at_run_time(labelme_root: Path, tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="cascade detector 'template_line' is fitted"):
+        train_on_drawn_edges(labelme_root, tmp_path, "max_steps=1", "cascade=[template_line]")
+
+
+@pytest.mark.parametrize("context", [0, 32])
+def test_the_refiner_on_onnx_runtime_gives_the_points_of_pytorch(tmp_path: Path, context: int) -> None:
     torch.manual_seed(1)
-    net = PatchRefinerNet(patch=16, width=8, hidden=16)
+    net = PatchRefinerNet(patch=16, width=8, hidden=16, context=context)
     torch.nn.init.normal_(net.offsets.head[-1].weight, std=5.0)
     weights = save_checkpoint(tmp_path / "refiner.pt", net, CheckpointMeta(
         plugin="patch", axis="refiner", network_class="", input_shape=(3, 16, 16),
-        config={"patch": 16, "width": 8, "hidden": 16}))
+        config={"patch": 16, "width": 8, "hidden": 16, "context": context}))
     images = np.stack([edge_image(shift) for shift in (-3, 0, 4)])
     points = np.array([[[x + 1.3, 150.0 + k] for x in EDGE_XS] for k in range(3)], np.float32)
     on = {runtime: build_plugin("refiner", {"name": "patch", "weights": str(weights), "runtime": runtime}).refine(images, points)
           for runtime in ("pytorch", "onnxruntime")}
     assert np.abs(on["pytorch"] - points).max() > 0.1
     np.testing.assert_allclose(on["onnxruntime"], on["pytorch"], atol=1e-4)
+
+
+def test_the_int8_refiner_gives_the_points_of_fp32_and_runs_on_onnx_runtime_only(labelme_root: Path) -> None:
+    images = np.stack([edge_image(shift) for shift in (-3, 0, 4, 7)])
+    points = np.array([[[x + 2.0, 150.0 + k] for x in EDGE_XS] for k in range(4)], np.float32)
+    calibration = {"dataset": {"name": "labelme", "root": str(labelme_root), "split": "train"}, "images": 4}
+    on = {precision: build_plugin("refiner", {"name": "patch", "runtime": "onnxruntime", "precision": precision,
+                                              "calibration": calibration}).refine(images, points)
+          for precision in ("fp32", "int8")}
+    assert np.abs(on["fp32"] - points).max() > 0.1
+    assert np.abs(on["int8"] - on["fp32"]).mean() < 0.25
+    with pytest.raises(Exception, match="int8 runs on runtime=onnxruntime"):
+        build_plugin("refiner", {"name": "patch", "precision": "int8"})

@@ -4,7 +4,9 @@ One convolutional trunk is shared by the three points; a learned embedding of th
 (P_w, P_r1, P_r2) is added to its first features, so that one network learns what each point
 is placed on. The patches are sampled inside the forward (bilinear, at the coarse point's exact
 sub-pixel position), so the network maps (normalised crops, coarse points) to refined points and
-exports to ONNX as one graph.
+exports to ONNX as one graph. With `context`, a second patch `context` pixels wide, sampled on the
+same P×P grid (every context/P pixels), is stacked on the first as three more channels: it shows
+the flange's inner face and the rail head's both corners that a small patch cuts off.
 """
 
 from __future__ import annotations
@@ -29,13 +31,13 @@ def conv_block(c_in: int, c_out: int, stride: int = 1) -> nn.Sequential:
     return nn.Sequential(nn.Conv2d(c_in, c_out, 3, stride, 1, bias=False), nn.BatchNorm2d(c_out), nn.ReLU(inplace=True))
 
 
-def patch_grid(points: torch.Tensor, patch: int, height: int, width: int) -> torch.Tensor:
-    """grid_sample grid (N·K, patch, patch, 2) of the patch×patch pixels centred on each point (N, K, 2) px.
+def patch_grid(points: torch.Tensor, patch: int, height: int, width: int, step: float = 1.0) -> torch.Tensor:
+    """grid_sample grid (N·K, patch, patch, 2) of patch×patch samples `step` px apart centred on each point (N, K, 2) px.
 
     Pixel centres are at integer coordinates (benchbench.core.keypoints), so pixel x lies at
     (2x + 1) / width − 1 in grid_sample's align_corners=False coordinates.
     """
-    steps = torch.arange(patch, dtype=points.dtype, device=points.device) - (patch - 1) / 2
+    steps = (torch.arange(patch, dtype=points.dtype, device=points.device) - (patch - 1) / 2) * step
     centres = points.reshape(-1, 1, 1, 2)
     gx = (centres[..., 0] + steps.view(1, 1, patch)).expand(-1, patch, patch)
     gy = (centres[..., 1] + steps.view(1, patch, 1)).expand(-1, patch, patch)
@@ -45,11 +47,11 @@ def patch_grid(points: torch.Tensor, patch: int, height: int, width: int) -> tor
 class PatchOffsets(nn.Module):
     """forward(patches (N·3)×3×P×P, points in the order P_w, P_r1, P_r2 per crop) -> (N·3)×2 offsets (dx, dy) in px."""
 
-    def __init__(self, patch: int, width: int, hidden: int) -> None:
+    def __init__(self, patch: int, width: int, hidden: int, channels: int = 3) -> None:
         super().__init__()
         if patch % 8:
             raise ValueError(f"patch must be a multiple of 8, got {patch}")
-        self.stem = conv_block(3, width // 2)
+        self.stem = conv_block(channels, width // 2)
         self.point_embedding = nn.Embedding(len(POINT_NAMES), width // 2)
         # three stride-2 stages: the head sees a (patch/8)² map, which keeps where in the patch an edge lies
         self.trunk = nn.Sequential(
@@ -74,19 +76,33 @@ class PatchOffsets(nn.Module):
 class PatchRefinerNet(nn.Module):
     """forward(x N×3×H×W normalised crops, points N×3×2 px) -> N×3×2 refined points in px."""
 
-    def __init__(self, patch: int = 48, width: int = 32, hidden: int = 128) -> None:
+    def __init__(self, patch: int = 48, width: int = 32, hidden: int = 128, context: int = 0) -> None:
         super().__init__()
+        if context and context % patch:
+            raise ValueError(f"context must be a multiple of patch ({patch}), got {context}")
         self.patch = patch
-        self.offsets = PatchOffsets(patch, width, hidden)
+        self.context = context
+        self.channels = 6 if context else 3
+        self.offsets = PatchOffsets(patch, width, hidden, self.channels)
 
-    def patches(self, x: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
-        """The (N·K, 3, patch, patch) full-resolution patches centred on the points."""
+    def sample(self, x: torch.Tensor, points: torch.Tensor, step: float) -> torch.Tensor:
+        """The (N·K, 3, patch, patch) patches of samples `step` px apart centred on the points."""
         n, k = points.shape[:2]
         height, width = x.shape[-2:]
-        grid = patch_grid(points, self.patch, height, width).reshape(n, k * self.patch, self.patch, 2)
+        grid = patch_grid(points, self.patch, height, width, step).reshape(n, k * self.patch, self.patch, 2)
         sampled = F.grid_sample(x, grid, mode="bilinear", padding_mode="zeros", align_corners=False)
         # (N, 3, K·P, P) -> (N·K, 3, P, P)
         return sampled.reshape(n, 3, k, self.patch, self.patch).transpose(1, 2).reshape(n * k, 3, self.patch, self.patch)
+
+    def patches(self, x: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
+        """The (N·K, C, patch, patch) network input: the full-resolution patch, and the context patch beside it."""
+        full = self.sample(x, points, 1.0)
+        if not self.context:
+            return full
+        # a wide patch sampled every `step` px first averages an odd (centred) area about that wide, so it does not alias
+        step = self.context // self.patch
+        smoothed = F.avg_pool2d(x, 2 * (step // 2) + 1, stride=1, padding=step // 2, count_include_pad=False)
+        return torch.cat([full, self.sample(smoothed, points, float(step))], dim=1)
 
     def forward(self, x: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
         """Refined points (N, 3, 2) px: each coarse point plus the offset read off its patch."""

@@ -25,6 +25,7 @@ from benchbench.metrics.bins import point_metrics
 from benchbench.nn.checkpoints import CheckpointMeta, export_weights
 from benchbench.nn.detector import to_input
 from benchbench.nn.refiner import PatchRefinerNet, trained_refiner_dir
+from benchbench.training.cascade import cascade_centres, detector_points
 from benchbench.training.epochs import read_resume
 from benchbench.training.loop import MEAN_X_ERROR, Run, Stage, train_loop
 from benchbench.training.options import RunOptions
@@ -51,8 +52,18 @@ class RefinerTrainConfig(RunOptions):
     """Channels of the trunk's middle stage (the stem has half, the last stage twice as many)."""
     hidden: int = 128
     """Units of the head's hidden layer."""
+    context: int = 0
+    """Side in pixels of a second, wider patch sampled at the patch's size beside it (0: none; a multiple of `patch`)."""
     jitter_px: float = 5.0
     """Patch centres lie at the truth moved by up to this many pixels in x and in y."""
+    cascade: list[str] = field(default_factory=list)
+    """Detectors whose own points on the training crops are patch centres too (empty: only jittered truths)."""
+    cascade_fraction: float = 0.5
+    """Share of the points whose centre is a cascade detector's point (one of them, drawn per point)."""
+    cascade_jitter_px: float = 1.0
+    """A cascade detector's point is moved by up to this many pixels in x and y."""
+    y_weight: float = 1.0
+    """Weight of the y error beside the x error in the point loss (x is what the bins score and D uses)."""
     corruption: dict[str, Any] = field(default_factory=lambda: {"name": "mixed"})
     """Corruption plugin config of the corrupted copy of the training crops."""
     corrupt_fraction: float = 0.5
@@ -85,7 +96,7 @@ class RefinerTrainConfig(RunOptions):
 
 def network_options(config: RefinerTrainConfig) -> dict[str, int]:
     """The PatchRefinerNet arguments of a training config (also the checkpoint's config)."""
-    return {"patch": config.patch, "width": config.width, "hidden": config.hidden}
+    return {"patch": config.patch, "width": config.width, "hidden": config.hidden, "context": config.context}
 
 
 @dataclass
@@ -144,9 +155,14 @@ def motion_loss(net: PatchRefinerNet, swing: SwingSets, pairs: int, jitter: floa
     return ((d[:pairs] - d[pairs:]) - (d_true[:pairs] - d_true[pairs:])).abs().mean()
 
 
-def validate(net: PatchRefinerNet, split: Split, jitter: float, seed: int, batch: int) -> dict[str, float]:
-    """Bins and errors on the validation crops refined from centres jittered as in training (the same every epoch)."""
-    centres = jittered(split.keypoints, jitter, np.random.default_rng([seed, 1]))
+def point_loss(points: torch.Tensor, truth: np.ndarray, y_weight: float) -> torch.Tensor:
+    """Mean of |x error| + y_weight·|y error| over the points (px)."""
+    error = (points - torch.from_numpy(truth)).abs()
+    return (error[..., 0] + y_weight * error[..., 1]).mean()
+
+
+def validate(net: PatchRefinerNet, split: Split, centres: np.ndarray, batch: int) -> dict[str, float]:
+    """Bins and errors on the validation crops refined from the given centres (the same every epoch)."""
     net.eval()
     with torch.inference_mode():
         out = [refine(net, split.images[s : s + batch], centres[s : s + batch]).numpy() for s in range(0, len(centres), batch)]
@@ -155,7 +171,8 @@ def validate(net: PatchRefinerNet, split: Split, jitter: float, seed: int, batch
 
 def options(config: RefinerTrainConfig) -> dict[str, Any]:
     """The options a resumed run must share with the one it continues."""
-    keep = ("patch", "width", "hidden", "jitter_px", "corruption", "corrupt_fraction", "swing_shifts", "batch", "seed")
+    keep = ("patch", "width", "hidden", "context", "jitter_px", "cascade", "cascade_fraction", "cascade_jitter_px",
+            "y_weight", "corruption", "corrupt_fraction", "swing_shifts", "batch", "seed")
     return {k: v for k, v in asdict(config).items() if k in keep}
 
 
@@ -169,6 +186,8 @@ def train(config: RefinerTrainConfig, command: str = "") -> Path:
     """Train the refiner; returns the path of its best checkpoint."""
     if config.threads:
         torch.set_num_threads(config.threads)
+    if config.context and config.context % config.patch:
+        raise ValueError(f"context must be a multiple of patch ({config.patch}), got {config.context}")
     run_dir = Path(config.run_dir) if config.run_dir else trained_refiner_dir(config.refiner)
     run_dir.mkdir(parents=True, exist_ok=True)
     payload = read_resume(run_dir, PROGRAM) if config.resume else None
@@ -176,9 +195,25 @@ def train(config: RefinerTrainConfig, command: str = "") -> Path:
     val_split = load_split(config.dataset, config.val_split, config.val_limit)
     swing = load_swing(config.dataset, config.train_split, config.swing_shifts) if config.swing_shifts else None
     fingerprint = joint_fingerprint(train_split.fingerprint, val_split.fingerprint, swing.fingerprint if swing else "")
+    detected = [detector_points(name, train_split) for name in config.cascade]
+    val_centres = (cascade_centres(val_split.keypoints, detector_points(config.cascade[0], val_split), config.jitter_px, 0.0,
+                                   np.random.default_rng([config.seed, 1])) if config.cascade
+                   else jittered(val_split.keypoints, config.jitter_px, np.random.default_rng([config.seed, 1])))
     torch.manual_seed(config.seed)
     net = PatchRefinerNet(**network_options(config))
     corrupted = corrupted_copy(train_split, config.corruption, config.seed) if config.corrupt_fraction > 0 else None
+
+    def centres(index: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        truth = train_split.keypoints[index]
+        out = jittered(truth, config.jitter_px, rng)
+        if detected:
+            pick = rng.integers(0, len(detected), truth.shape[:2])
+            stacked = np.stack([points[index] for points in detected])
+            chosen = np.take_along_axis(stacked, pick[None, :, :, None], axis=0)[0]
+            near = cascade_centres(truth, chosen, config.jitter_px, config.cascade_jitter_px, rng)
+            use = rng.random(truth.shape[:2]) < config.cascade_fraction
+            out = np.where(use[..., None], near, out)
+        return out
 
     def batches(epoch: int, order: list[np.ndarray], first: int) -> Iterator[tuple[np.ndarray, np.random.Generator]]:
         for number, index in enumerate(order, start=first):
@@ -187,15 +222,14 @@ def train(config: RefinerTrainConfig, command: str = "") -> Path:
     def loss(batch: tuple[np.ndarray, np.random.Generator]) -> torch.Tensor:
         index, rng = batch
         source = corrupted if corrupted is not None and rng.random() < config.corrupt_fraction else train_split.images
-        truth = train_split.keypoints[index]
-        points = refine(net, source[index], jittered(truth, config.jitter_px, rng))
-        value = (points - torch.from_numpy(truth)).abs().mean()
+        points = refine(net, source[index], centres(index, rng))
+        value = point_loss(points, train_split.keypoints[index], config.y_weight)
         if swing is not None:
             value = value + config.swing_weight * motion_loss(net, swing, config.swing_pairs, config.jitter_px, rng)
         return value
 
     def validation() -> dict[str, float]:
-        return validate(net, val_split, config.jitter_px, config.seed, 2 * config.batch)
+        return validate(net, val_split, val_centres, 2 * config.batch)
 
     def fit() -> list[torch.nn.Parameter]:
         net.train()
