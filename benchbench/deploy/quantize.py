@@ -65,11 +65,22 @@ class QuantSettings:
 
 
 @dataclass
+class CalibrationConfig:
+    """Where the int8 calibration images come from: training images of a dataset."""
+
+    dataset: dict[str, Any] = field(default_factory=lambda: {"name": "synthetic_stills", "split": "train"})
+    """A dataset config node (name plus its options), built as dataset=<name> would be."""
+    images: int = 64
+    """How many images, spread evenly over the dataset."""
+
+
+@dataclass
 class CalibrationData:
-    """Network inputs for calibration, identified by `key` and loaded only when needed."""
+    """Network inputs for calibration by graph input name (the same count of each, batch first), identified by
+    `key` and loaded only when needed."""
 
     key: str
-    load: Callable[[], np.ndarray] = field(repr=False)
+    load: Callable[[], dict[str, np.ndarray]] = field(repr=False)
 
 
 def detector_input(detector: LearnedDetector, sample: Sample) -> np.ndarray:
@@ -103,25 +114,26 @@ def calibration_data(detector: LearnedDetector, dataset: Dataset, count: int,
                       "detector": type(detector).__name__, "input_size": list(detector.input_size)},
                      sort_keys=True, default=str)
 
-    def load() -> np.ndarray:
+    def load() -> dict[str, np.ndarray]:
         images = np.stack([detector_input(detector, s) for s in spread(dataset, count)])
-        return np.ascontiguousarray(preprocess(images))
+        return {INPUT_NAME: np.ascontiguousarray(preprocess(images))}
 
     return CalibrationData(key=key, load=load)
 
 
 class _Reader:
-    """ONNX Runtime's CalibrationDataReader protocol over an array of inputs, one image per call."""
+    """ONNX Runtime's CalibrationDataReader protocol over named arrays of inputs, one sample of each per call."""
 
-    def __init__(self, inputs: np.ndarray) -> None:
+    def __init__(self, inputs: dict[str, np.ndarray]) -> None:
         self.inputs = inputs
+        self.count = min(len(values) for values in inputs.values())
         self.index = 0
 
     def get_next(self) -> dict[str, np.ndarray] | None:
-        if self.index >= len(self.inputs):
+        if self.index >= self.count:
             return None
         self.index += 1
-        return {INPUT_NAME: self.inputs[self.index - 1 : self.index]}
+        return {name: values[self.index - 1 : self.index] for name, values in self.inputs.items()}
 
     def rewind(self) -> None:
         self.index = 0

@@ -25,21 +25,11 @@ from benchbench.core.contracts import (Backend, BackendUnavailable, Dataset, Ima
 from benchbench.deploy.deconv import rewrite_transposed_convs
 from benchbench.deploy.export import DEFAULT_OPSET, INPUT_NAME, export_onnx
 from benchbench.deploy.image_input import ImageInput, image_batch
-from benchbench.deploy.quantize import CalibrationData, QuantSettings, calibration_data, quantize_int8
+from benchbench.deploy.quantize import CalibrationConfig, CalibrationData, QuantSettings, calibration_data, quantize_int8
 
 PRECISIONS: tuple[str, ...] = ("fp32", "int8")
 OPTIMISATION_LEVELS: tuple[str, ...] = ("disable", "basic", "extended", "all")
 EXECUTION_MODES: tuple[str, ...] = ("sequential", "parallel")
-
-
-@dataclass
-class CalibrationConfig:
-    """Where the int8 calibration images come from: training images of a dataset."""
-
-    dataset: dict[str, Any] = field(default_factory=lambda: {"name": "synthetic_stills", "split": "train"})
-    """A dataset config node (name plus its options), built as dataset=<name> would be."""
-    images: int = 64
-    """How many images, spread evenly over the dataset."""
 
 
 @dataclass

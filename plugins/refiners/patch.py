@@ -2,18 +2,21 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable, ClassVar
 
 import numpy as np
 import torch
 
+from benchbench.core.config import build_plugin
 from benchbench.core.contracts import PluginConfig, Refiner, WeightsCard
+from benchbench.core.hashing import canonical_json
 from benchbench.core.keypoints import CROP_SIZE
 from benchbench.core.problems import ConfigProblem
 from benchbench.core.ranges import at_least, found, one_of
 from benchbench.deploy.export import INPUT_NAME, export_onnx
+from benchbench.deploy.quantize import CalibrationConfig, CalibrationData, QuantSettings, quantize_int8, spread
 from benchbench.nn.checkpoints import checkpoint_meta, load_into, read_checkpoint
 from benchbench.nn.complexity import count_complexity
 from benchbench.nn.detector import MEAN, STD, to_input
@@ -22,6 +25,10 @@ from benchbench.nn.weights import resolve_weights, weights_card
 
 
 RUNTIMES: tuple[str, ...] = ("pytorch", "onnxruntime")
+PRECISIONS: tuple[str, ...] = ("fp32", "int8")
+INT8 = QuantSettings(ops=("Conv", "Gemm", "MatMul"))
+"""The int8 refiner's quantisation: every convolution and the head's hidden layer (each over 1% of its work); the
+output layer stays float, and the patch sampling is no layer of these."""
 POINTS_INPUT = "coarse_points"
 """Name of the exported graph's second input, the detector's points N×3×2."""
 
@@ -36,13 +43,20 @@ class PatchRefiner(Refiner):
         batch_size: int = 64
         """Crops per forward pass."""
         runtime: str = "pytorch"
-        """pytorch, or onnxruntime: the network exported to ONNX (fp32, for 256×256 crops) and run by ONNX Runtime."""
+        """pytorch, or onnxruntime: the network exported to ONNX (for 256×256 crops) and run by ONNX Runtime."""
+        precision: str = "fp32"
+        """ONNX Runtime's model: fp32, or int8 (static quantisation calibrated on `calibration`, cached)."""
+        calibration: CalibrationConfig = field(default_factory=CalibrationConfig)
+        """The labelled training crops whose true points the int8 model is calibrated around."""
         threads: int = 0
         """ONNX Runtime intra-op threads (0: one per core)."""
 
         def check(self) -> list[ConfigProblem]:
-            """A known runtime, at least one crop per pass."""
-            return [*super().check(), *found(one_of("runtime", self.runtime, RUNTIMES),
+            """A known runtime and precision (int8 on onnxruntime only), at least one crop per pass."""
+            problems = [] if self.precision == "fp32" or self.runtime == "onnxruntime" else [
+                ConfigProblem("precision", self.precision, "fp32 under runtime=pytorch (int8 runs on runtime=onnxruntime)")]
+            return [*super().check(), *problems, *found(one_of("runtime", self.runtime, RUNTIMES),
+                                                         one_of("precision", self.precision, PRECISIONS),
                                              at_least("batch_size", self.batch_size, 1, integer=True),
                                              at_least("threads", self.threads, 0, integer=True))]
 
@@ -93,13 +107,32 @@ class PatchRefiner(Refiner):
         import onnxruntime as ort
 
         model = export_onnx(self.net, (CROP_SIZE, CROP_SIZE), extra_inputs={POINTS_INPUT: torch.zeros(1, 3, 2)})
+        if self.config.precision == "int8":
+            model = quantize_int8(model, INT8, self.calibration())
         options = ort.SessionOptions()
         options.intra_op_num_threads = self.config.threads
         session = ort.InferenceSession(str(model), options, providers=["CPUExecutionProvider"])
         return lambda x, centres: session.run(None, {INPUT_NAME: x, POINTS_INPUT: centres})[0]
 
+    def calibration(self) -> CalibrationData:
+        """Calibration inputs: crops of the configured dataset, normalised, and their true points as the centres."""
+        dataset = build_plugin("dataset", dict(self.config.calibration.dataset))
+        count = self.config.calibration.images
+        key = canonical_json({"dataset": asdict(dataset.config), "fingerprint": dataset.fingerprint(), "count": count,
+                              "inputs": [INPUT_NAME, POINTS_INPUT]})
+
+        def load() -> dict[str, np.ndarray]:
+            samples = [s for s in spread(dataset, count) if s.keypoints is not None]
+            if not samples or any(s.image.shape != (CROP_SIZE, CROP_SIZE, 3) for s in samples):
+                raise ValueError(f"refiner int8 calibration needs labelled {CROP_SIZE}×{CROP_SIZE} crops; dataset "
+                                 f"{dataset.config.name!r} has {'none' if not samples else samples[0].image.shape}")
+            return {INPUT_NAME: to_input(np.stack([s.image for s in samples])),
+                    POINTS_INPUT: np.stack([s.keypoints for s in samples]).astype(np.float32)}
+
+        return CalibrationData(key=key, load=load)
+
     def complexity(self) -> dict[str, float]:
         """params, and macs / flops for the three patches of one crop (the bilinear patch sampling not counted)."""
         patch = self.net.patch
-        per_patch = count_complexity(self.net.offsets, (3, 3, patch, patch))
+        per_patch = count_complexity(self.net.offsets, (3, self.net.channels, patch, patch))
         return {"params": per_patch["params"], "macs": 3 * per_patch["macs"], "flops": 3 * per_patch["flops"]}
