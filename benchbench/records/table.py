@@ -31,7 +31,8 @@ def flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
 def record_row(record: RunRecord) -> dict[str, Any]:
     """One record as one flat row: axes by name, status, metrics by their names, config under cfg."""
     row: dict[str, Any] = {"key": record.key, "status": record.status, "error": record.error}
-    row.update(record.axes)
+    # a record written before the refiner axis existed ran the detector's points as they were
+    row.update({"refiner": "none", **record.axes})
     row.update(flatten(record.config, "cfg."))
     row.update(record.metrics)
     row["finished"] = record.finished

@@ -6,7 +6,7 @@ from typing import Iterable
 
 import pandas as pd
 
-AXES: tuple[str, ...] = ("detector", "tracker", "corruption", "backend", "dataset", "roi")
+AXES: tuple[str, ...] = ("detector", "refiner", "tracker", "corruption", "backend", "dataset", "roi")
 NO_EFFECT: tuple[str, ...] = ("cfg.force", "cfg.output.", "cfg.dataset.cache_dir", "cfg.dataset.workers")
 """Options that change where and whether a run writes, never what it measures."""
 STD = " (std)"

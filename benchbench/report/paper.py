@@ -181,12 +181,13 @@ def _bins(summary: Summary, frame: pd.DataFrame, figure: str, corruption: str, o
         written += write_bins_figures(data, None, out / f"{stem}_bins")
     summary.section(title, written)
     names = list(table.index.names)
-    detector = names.index("detector")
     rows = []
     for index, values in table.iterrows():
-        keys = index if isinstance(index, tuple) else (index,)
+        keys = dict(zip(names, index if isinstance(index, tuple) else (index,)))
+        # the paper's rows are plain detectors; a refined pipeline is its own row without a paper value
+        pipeline = "+".join(v for v in (keys["detector"], keys.get("refiner", "none")) if v != "none")
         rows.append(("P_w in 0–1 px", _row_label(index, names), _percent(values["bin_0_1.P_w"]),
-                     f"{stem}.{keys[detector]}.bin_0_1.P_w"))
+                     f"{stem}.{pipeline}.bin_0_1.P_w"))
     summary.headlines(rows)
 
 
