@@ -7,6 +7,8 @@ Printed, as ratios of figures measured here:
   fp32 end to end, with the latency of one frame (from the start of its read to its tracked point)
   beside each rate, since reading frame t+1 while frame t is inferred lengthens the one as it may
   raise the other;
+- end to end on the best backend with the patch refiner on ONNX Runtime at the detector's precision,
+  against the same backend without it (the bar: 0.85);
 - ONNX Runtime fp32 at least 1.3× PyTorch eager fp32 (batch-1 latency).
 Load from elsewhere on a shared machine only ever adds time, so the fastest round is the least
 disturbed measure of what a backend costs: it picks the best backend (fastest of 40 batch-1 rounds,
@@ -27,7 +29,7 @@ import numpy as np
 import pytest
 
 from benchbench.core.config import build_plugin
-from benchbench.core.contracts import ImagePredictor, LearnedDetector, Sample, SampleMeta
+from benchbench.core.contracts import ImagePredictor, LearnedDetector, Refiner, Sample, SampleMeta
 from benchbench.core.images import I420Frame
 from benchbench.run.pipeline import Loop
 
@@ -36,6 +38,8 @@ from support.tiny_detectors import lightpointnet_detector, sketches  # noqa: E40
 
 CAMERA_FPS = 30.0
 BAR_FPS = 100.0
+REFINER_BAR = 0.85
+"""End to end with the refiner at least this share of the rate without it."""
 FRAME_SIZE = (1920, 1080)
 BOX = (832, 412, 256, 256)
 PIPELINE_FRAMES = 120
@@ -99,10 +103,12 @@ class Camera:
             yield Sample(image=I420Frame(self.buffers[index % len(self.buffers)]), keypoints=None, meta=meta)
 
 
-def end_to_end(detector: LearnedDetector, predict: ImagePredictor, camera: Camera, threaded: bool) -> dict[str, float]:
+def end_to_end(detector: LearnedDetector, predict: ImagePredictor, camera: Camera, threaded: bool,
+               refiner: Refiner | None = None) -> dict[str, float]:
     """The pipeline's figures for PIPELINE_FRAMES camera frames (ground-truth RoI, rule engine), as a run measures them."""
     loop = Loop(roi=build_plugin("roi", {"name": "ground_truth"}), detector=detector,
-                tracker=build_plugin("tracker", {"name": "rule_engine"}), predict=predict, threaded=threaded)
+                tracker=build_plugin("tracker", {"name": "rule_engine"}), predict=predict, threaded=threaded,
+                refiner=refiner)
     loop.warm_up(5)
     loop.run(camera.samples(PIPELINE_FRAMES))
     return loop.clock.figures()
@@ -149,6 +155,24 @@ def test_lightpointnet_end_to_end_on_the_best_backend(benchmark, detector, predi
               f"{figures['pipeline_latency_ms']:.1f} ms; mean ms per frame: {breakdown}")
 
 
+def test_end_to_end_with_the_refiner_on_the_best_backend(benchmark, detector, predictors, labelme_root: Path) -> None:
+    if not BEST:
+        pytest.skip("run with the end-to-end benchmark, which picks the best backend")
+    precision = "int8" if "int8" in BEST[0] else "fp32"
+    refiner = build_plugin("refiner", {
+        "name": "patch", "runtime": "onnxruntime", "precision": precision, "threads": 2,
+        "calibration": {"dataset": {"name": "labelme", "root": str(labelme_root), "split": "train"}, "images": 4}})
+    camera = Camera()
+    runs: list[dict[str, float]] = []
+    benchmark.pedantic(lambda: runs.append(end_to_end(detector, predictors[BEST[0]], camera, True, refiner)),
+                       rounds=3, iterations=1, warmup_rounds=0)
+    if benchmark.stats is None:
+        pytest.skip("benchmarks are disabled")
+    END_TO_END[f"{BEST[0]}, two-stage, refiner=patch {precision}"] = figures = fastest_run(runs)
+    print(f"\nLightPointNet + refiner=patch ({precision}) end to end on {BEST[0]}: {figures['pipeline_fps']:.1f} FPS, "
+          f"latency {figures['pipeline_latency_ms']:.1f} ms")
+
+
 def test_real_time_ratios() -> None:
     needed = ("pytorch fp32", "onnxruntime fp32")
     if any(label not in MEDIAN_S for label in needed) or not BEST:
@@ -165,6 +189,10 @@ def test_real_time_ratios() -> None:
           f"i.e. {BAR_FPS:.0f} FPS)")
     print(f"  end to end on {best} / PyTorch eager fp32 end to end: "
           f"{fps / END_TO_END['pytorch fp32, two-stage']['pipeline_fps']:.2f}")
+    refined = [label for label in END_TO_END if "refiner" in label]
+    if refined:
+        print(f"  end to end on {refined[0]} / without the refiner: "
+              f"{END_TO_END[refined[0]]['pipeline_fps'] / fps:.2f} (bar {REFINER_BAR:.2f})")
     print(f"  onnxruntime fp32 / pytorch eager fp32 speed, fastest rounds: {ort_speedup:.2f} (bar 1.3; "
           f"medians {MEDIAN_S['pytorch fp32'] / MEDIAN_S['onnxruntime fp32']:.2f})")
     # The end-to-end rates are reported, not asserted: against the fixed camera rate they would be timed
