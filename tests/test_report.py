@@ -67,6 +67,19 @@ def test_default_rows_keep_apart_records_of_different_options(tmp_path):
     assert table["bin_0_1.mean3"].tolist() == [0.6, 0.2] and table["n"].tolist() == [1, 1]
 
 
+def test_a_refined_pipeline_is_a_row_of_its_own_and_a_record_before_the_refiner_axis_ran_none(tmp_path):
+    write(tmp_path, "plain", **{"bin_0_1.mean3": 0.5})
+    record = RunRecord(key="refined", status="ok", axes={"detector": "a", "refiner": "patch", "tracker": "none",
+                                                          "corruption": "fog"},
+                       config={"corruption": {"name": "fog", "severity": 1}, "seed": 0}, metrics={"bin_0_1.mean3": 0.6})
+    write_record(record_path(tmp_path, "refined"), record)
+    frame = load_records([tmp_path])
+    assert sorted(frame["refiner"]) == ["none", "patch"]
+    table = make_table(frame, None, ["bin_0_1.mean3"])
+    assert "refiner" in table.index.names and table["n"].tolist() == [1, 1]
+    assert sorted(table["bin_0_1.mean3"]) == [0.5, 0.6]
+
+
 def test_the_best_is_marked_among_rows_of_the_same_data_only(tmp_path):
     for key, detector, severity, share in (("a3", "a", 3, 0.6), ("b3", "b", 3, 0.5),
                                            ("a5", "a", 5, 0.2), ("b5", "b", 5, 0.3)):
