@@ -49,12 +49,23 @@ def test_refiner_none_gives_the_rows_of_a_loop_without_a_refiner(labelme_root: P
     pd.testing.assert_frame_equal(pd.DataFrame(plain), pd.DataFrame(refined))
 
 
-def test_the_default_run_has_no_refiner_figures(labelme_root: Path, tmp_path: Path) -> None:
-    record = run_once(tmp_path, "dataset=labelme", f"dataset.root={labelme_root}", "detector=template_line",
-                      "tracker=none")
+def test_a_run_without_a_refiner_has_no_refiner_figures_and_the_default_refines(labelme_root: Path, tmp_path: Path) -> None:
+    data = ["dataset=labelme", f"dataset.root={labelme_root}", "detector=template_line", "tracker=none"]
+    record = run_once(tmp_path / "plain", *data, "refiner=none")
     assert record.status == "ok", record.error
     assert record.axes["refiner"] == "none"
     assert not any(key.startswith("refiner.") for key in record.metrics)
+    default = run_once(tmp_path / "default", *data)
+    assert default.status == "ok" and default.axes["refiner"] == "patch" and default.metrics["refiner.params"] > 0
+
+
+def test_pipeline_paper_is_lightpointnet_without_a_refiner_and_the_papers_presets_refine_nothing(
+        labelme_root: Path, tmp_path: Path) -> None:
+    data = ["dataset=labelme", f"dataset.root={labelme_root}", "tracker=none", "limit=2"]
+    assert run_once(tmp_path / "default", *data).axes["detector"] == "lightpointnet_skip"
+    paper = run_once(tmp_path / "paper", *data, "pipeline=paper")
+    assert (paper.axes["detector"], paper.axes["refiner"]) == ("lightpointnet", "none")
+    assert run_once(tmp_path / "fig9", *data, "experiment=fig9").axes["refiner"] == "none"
 
 
 @pytest.mark.skipif(not SHIPPED.is_file(), reason="no shipped patch refiner weights")
@@ -99,7 +110,8 @@ def test_the_training_command_runs_a_step_and_resumes(labelme_root: Path, tmp_pa
 def test_a_refiner_trained_on_drawn_edges_moves_points_towards_them(labelme_root: Path, tmp_path: Path) -> None:
     torch.manual_seed(0)
     train_on_drawn_edges(labelme_root, tmp_path, "max_steps=150", "epochs=150")
-    refiner = build_plugin("refiner", {"name": "patch", "weights": str(tmp_path / "best.pt")})
+    refiner = build_plugin("refiner", {"name": "patch", "weights": str(tmp_path / "best.pt"),
+                                       "points": ["P_w", "P_r1", "P_r2"]})
     assert isinstance(refiner.net, PatchRefinerNet) and refiner.net.patch == 16
     # test images are shifted where no training image is; the points start 2.5 px beside their edges
     shifts = np.array([-4, 5, 8])
@@ -173,3 +185,16 @@ def test_the_int8_refiner_gives_the_points_of_fp32_and_runs_on_onnx_runtime_only
     assert np.abs(on["int8"] - on["fp32"]).mean() < 0.25
     with pytest.raises(Exception, match="int8 runs on runtime=onnxruntime"):
         build_plugin("refiner", {"name": "patch", "precision": "int8"})
+
+
+def test_the_refiner_moves_only_the_points_it_is_given_and_rejects_unknown_ones() -> None:
+    images = np.stack([edge_image(shift) for shift in (-3, 4)])
+    points = np.array([[[x + 2.0, 150.0] for x in EDGE_XS]] * 2, np.float32)
+    every = build_plugin("refiner", {"name": "patch", "points": ["P_w", "P_r1", "P_r2"]}).refine(images, points)
+    assert build_plugin("refiner", {"name": "patch"}).config.points == ["P_r1", "P_r2"]
+    rails = build_plugin("refiner", {"name": "patch", "points": ["P_r1"]}).refine(images, points)
+    np.testing.assert_array_equal(rails[:, [0, 2]], points[:, [0, 2]])
+    np.testing.assert_allclose(rails[:, 1], every[:, 1], atol=1e-5)
+    assert np.abs(every - points).max() > 0.1
+    with pytest.raises(Exception, match=r"refiner.points=\['P_x'\]: expected a non-empty list of P_w, P_r1, P_r2"):
+        build_plugin("refiner", {"name": "patch", "points": ["P_x"]})

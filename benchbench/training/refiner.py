@@ -196,9 +196,12 @@ def train(config: RefinerTrainConfig, command: str = "") -> Path:
     swing = load_swing(config.dataset, config.train_split, config.swing_shifts) if config.swing_shifts else None
     fingerprint = joint_fingerprint(train_split.fingerprint, val_split.fingerprint, swing.fingerprint if swing else "")
     detected = [detector_points(name, train_split) for name in config.cascade]
-    val_centres = (cascade_centres(val_split.keypoints, detector_points(config.cascade[0], val_split), config.jitter_px, 0.0,
-                                   np.random.default_rng([config.seed, 1])) if config.cascade
-                   else jittered(val_split.keypoints, config.jitter_px, np.random.default_rng([config.seed, 1])))
+    if config.cascade:
+        # validation starts where the refiner will: at the detector's points, however far off (a miss at the truth)
+        first = detector_points(config.cascade[0], val_split)
+        val_centres = np.where(np.isfinite(first), first, val_split.keypoints).astype(np.float32)
+    else:
+        val_centres = jittered(val_split.keypoints, config.jitter_px, np.random.default_rng([config.seed, 1]))
     torch.manual_seed(config.seed)
     net = PatchRefinerNet(**network_options(config))
     corrupted = corrupted_copy(train_split, config.corruption, config.seed) if config.corrupt_fraction > 0 else None

@@ -12,7 +12,7 @@ import torch
 from benchbench.core.config import build_plugin
 from benchbench.core.contracts import PluginConfig, Refiner, WeightsCard
 from benchbench.core.hashing import canonical_json
-from benchbench.core.keypoints import CROP_SIZE
+from benchbench.core.keypoints import CROP_SIZE, POINT_NAMES
 from benchbench.core.problems import ConfigProblem
 from benchbench.core.ranges import at_least, found, one_of
 from benchbench.deploy.export import INPUT_NAME, export_onnx
@@ -50,11 +50,17 @@ class PatchRefiner(Refiner):
         """The labelled training crops whose true points the int8 model is calibrated around."""
         threads: int = 0
         """ONNX Runtime intra-op threads (0: one per core)."""
+        points: list[str] = field(default_factory=lambda: ["P_r1", "P_r2"])
+        """The points the refiner moves; the others keep the detector's place. P_w is left to the detector by default:
+        moving it helps LightPointNet on the test stills (37% → 45% in 0–1 px) but moves it off on the six
+        sequences (27–29% → 8%)."""
 
         def check(self) -> list[ConfigProblem]:
-            """A known runtime and precision (int8 on onnxruntime only), at least one crop per pass."""
+            """A known runtime and precision (int8 on onnxruntime only), at least one crop per pass, known points."""
             problems = [] if self.precision == "fp32" or self.runtime == "onnxruntime" else [
                 ConfigProblem("precision", self.precision, "fp32 under runtime=pytorch (int8 runs on runtime=onnxruntime)")]
+            if not self.points or not set(self.points) <= set(POINT_NAMES):
+                problems.append(ConfigProblem("points", list(self.points), "a non-empty list of " + ", ".join(POINT_NAMES)))
             return [*super().check(), *problems, *found(one_of("runtime", self.runtime, RUNTIMES),
                                                          one_of("precision", self.precision, PRECISIONS),
                                              at_least("batch_size", self.batch_size, 1, integer=True),
@@ -95,7 +101,8 @@ class PatchRefiner(Refiner):
         out = [self.forward(to_input(images[start : start + size]), centres[start : start + size])
                for start in range(0, len(points), size)]
         refined = np.concatenate(out) if out else np.zeros((0, 3, 2), np.float32)
-        return np.where(missing, np.nan, refined).astype(np.float32)
+        moved = np.array([name in self.config.points for name in POINT_NAMES])[None, :, None]
+        return np.where(missing, np.nan, np.where(moved, refined, points)).astype(np.float32)
 
     def torch_forward(self, x: np.ndarray, centres: np.ndarray) -> np.ndarray:
         """Refined points of normalised crops N×3×H×W and centres N×3×2 on PyTorch."""
