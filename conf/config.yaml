@@ -6,11 +6,13 @@ defaults:
   - dataset: synthetic_stills
   - corruption: none
   - roi: ground_truth
-  - detector: lightpointnet
-  - refiner: none
+  - detector: lightpointnet_skip
+  - refiner: patch
   - backend: pytorch
   - tracker: rule_engine
   - _self_
+  # conf/pipeline/: a whole pipeline by one name (pipeline=paper: the paper's LightPointNet without a refiner)
+  - pipeline: null
   # presets in conf/experiment/ (fig9, fig13, tab4, tab5): python -m benchbench -m experiment=fig9
   - experiment: null
 

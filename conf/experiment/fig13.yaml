@@ -3,6 +3,8 @@
 # corruption per image, severity 1-3).
 #   python -m benchbench -m experiment=fig13
 defaults:
+  # the paper's detectors as they are (the default pipeline adds the patch refiner)
+  - override /refiner: none
   - override /dataset: synthetic_stills
   - override /corruption: mixed
   - override /tracker: none

@@ -3,6 +3,8 @@
 # against the classical baseline, with the rule engine and the Kalman tracker.
 #   python -m benchbench -m experiment=tab4
 defaults:
+  # the paper's detectors as they are (the default pipeline adds the patch refiner)
+  - override /refiner: none
   - override /dataset: synthetic_sequences
 
 hydra:
