@@ -71,7 +71,7 @@ def test_pipeline_paper_is_lightpointnet_without_a_refiner_and_the_papers_preset
 @pytest.mark.skipif(not SHIPPED.is_file(), reason="no shipped patch refiner weights")
 def test_the_shipped_refiner_is_counted_keyed_and_keeps_nan_points(labelme_root: Path, tmp_path: Path) -> None:
     overrides = ["dataset=labelme", f"dataset.root={labelme_root}", "detector=template_line", "tracker=none"]
-    plain = run_once(tmp_path / "plain", *overrides)
+    plain = run_once(tmp_path / "plain", *overrides, "refiner=none")
     refined = run_once(tmp_path / "refined", *overrides, "refiner=patch")
     assert plain.status == refined.status == "ok", refined.error
     refiner = build_plugin("refiner", {"name": "patch"})

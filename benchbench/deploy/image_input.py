@@ -27,10 +27,11 @@ class ImageInput(nn.Module):
         self.register_buffer("offset", torch.tensor(np.asarray(mean, np.float32) * 255.0).view(1, 3, 1, 1))
         self.register_buffer("scale", torch.tensor(1.0 / (np.asarray(std, np.float32) * 255.0)).view(1, 3, 1, 1))
 
-    def forward(self, images: torch.Tensor) -> torch.Tensor:
+    def forward(self, images: torch.Tensor, *extra: torch.Tensor) -> torch.Tensor:
+        """The wrapped network on the normalised crops, and on any further inputs it takes (a refiner's points)."""
         # transposed while still uint8: a quarter of the bytes of the float image
         x = images.permute(0, 3, 1, 2).float()
-        return self.network(((x - self.offset) * self.scale).contiguous(memory_format=self.memory_format))
+        return self.network(((x - self.offset) * self.scale).contiguous(memory_format=self.memory_format), *extra)
 
     @staticmethod
     def example(input_size: tuple[int, int]) -> torch.Tensor:

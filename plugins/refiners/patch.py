@@ -16,6 +16,7 @@ from benchbench.core.keypoints import CROP_SIZE, POINT_NAMES
 from benchbench.core.problems import ConfigProblem
 from benchbench.core.ranges import at_least, found, one_of
 from benchbench.deploy.export import INPUT_NAME, export_onnx
+from benchbench.deploy.image_input import ImageInput
 from benchbench.deploy.quantize import CalibrationConfig, CalibrationData, QuantSettings, quantize_int8, spread
 from benchbench.nn.checkpoints import checkpoint_meta, load_into, read_checkpoint
 from benchbench.nn.complexity import count_complexity
@@ -48,8 +49,9 @@ class PatchRefiner(Refiner):
         """ONNX Runtime's model: fp32, or int8 (static quantisation calibrated on `calibration`, cached)."""
         calibration: CalibrationConfig = field(default_factory=CalibrationConfig)
         """The labelled training crops whose true points the int8 model is calibrated around."""
-        threads: int = 0
-        """ONNX Runtime intra-op threads (0: one per core)."""
+        threads: int = 1
+        """ONNX Runtime intra-op threads (0: one per core). One by default: three small patches per crop gain less from a
+        second thread than handing the work between cores costs, and the detector's session needs the cores between."""
         points: list[str] = field(default_factory=lambda: ["P_r1", "P_r2"])
         """The points the refiner moves; the others keep the detector's place. P_w is left to the detector by default:
         moving it helps LightPointNet on the test stills (37% → 45% in 0–1 px) but moves it off on the six
@@ -98,31 +100,37 @@ class PatchRefiner(Refiner):
         missing = np.isnan(points).any(axis=-1, keepdims=True)
         centres = np.where(missing, 0.0, points).astype(np.float32)
         size = self.config.batch_size
-        out = [self.forward(to_input(images[start : start + size]), centres[start : start + size])
+        images = np.ascontiguousarray(images, dtype=np.uint8)
+        out = [self.forward(images[start : start + size], centres[start : start + size])
                for start in range(0, len(points), size)]
         refined = np.concatenate(out) if out else np.zeros((0, 3, 2), np.float32)
         moved = np.array([name in self.config.points for name in POINT_NAMES])[None, :, None]
         return np.where(missing, np.nan, np.where(moved, refined, points)).astype(np.float32)
 
-    def torch_forward(self, x: np.ndarray, centres: np.ndarray) -> np.ndarray:
-        """Refined points of normalised crops N×3×H×W and centres N×3×2 on PyTorch."""
+    def torch_forward(self, images: np.ndarray, centres: np.ndarray) -> np.ndarray:
+        """Refined points of uint8 crops N×H×W×3 and centres N×3×2 on PyTorch."""
         with torch.inference_mode():
-            return self.net(torch.from_numpy(x), torch.from_numpy(centres)).numpy()
+            return self.net(torch.from_numpy(to_input(images)), torch.from_numpy(centres)).numpy()
 
     def onnx_forward(self) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
-        """torch_forward's counterpart on ONNX Runtime fp32, the graph exported once per weights."""
+        """torch_forward's counterpart on ONNX Runtime, the graph (the normalisation its first ops) exported once
+        per weights."""
         import onnxruntime as ort
 
-        model = export_onnx(self.net, (CROP_SIZE, CROP_SIZE), extra_inputs={POINTS_INPUT: torch.zeros(1, 3, 2)})
+        graph = ImageInput(self.net, MEAN, STD)
+        model = export_onnx(graph, (CROP_SIZE, CROP_SIZE), extra_inputs={POINTS_INPUT: torch.zeros(1, 3, 2)})
         if self.config.precision == "int8":
             model = quantize_int8(model, INT8, self.calibration())
         options = ort.SessionOptions()
         options.intra_op_num_threads = self.config.threads
+        options.inter_op_num_threads = 1
+        # its threads must not spin between calls: the detector's session runs on the same cores in between
+        options.add_session_config_entry("session.intra_op.allow_spinning", "0")
         session = ort.InferenceSession(str(model), options, providers=["CPUExecutionProvider"])
         return lambda x, centres: session.run(None, {INPUT_NAME: x, POINTS_INPUT: centres})[0]
 
     def calibration(self) -> CalibrationData:
-        """Calibration inputs: crops of the configured dataset, normalised, and their true points as the centres."""
+        """Calibration inputs: uint8 crops of the configured dataset and their true points as the centres."""
         dataset = build_plugin("dataset", dict(self.config.calibration.dataset))
         count = self.config.calibration.images
         key = canonical_json({"dataset": asdict(dataset.config), "fingerprint": dataset.fingerprint(), "count": count,
@@ -133,7 +141,7 @@ class PatchRefiner(Refiner):
             if not samples or any(s.image.shape != (CROP_SIZE, CROP_SIZE, 3) for s in samples):
                 raise ValueError(f"refiner int8 calibration needs labelled {CROP_SIZE}×{CROP_SIZE} crops; dataset "
                                  f"{dataset.config.name!r} has {'none' if not samples else samples[0].image.shape}")
-            return {INPUT_NAME: to_input(np.stack([s.image for s in samples])),
+            return {INPUT_NAME: np.stack([s.image for s in samples]).astype(np.uint8),
                     POINTS_INPUT: np.stack([s.keypoints for s in samples]).astype(np.float32)}
 
         return CalibrationData(key=key, load=load)

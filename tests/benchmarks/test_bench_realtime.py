@@ -160,7 +160,7 @@ def test_end_to_end_with_the_refiner_on_the_best_backend(benchmark, detector, pr
         pytest.skip("run with the end-to-end benchmark, which picks the best backend")
     precision = "int8" if "int8" in BEST[0] else "fp32"
     refiner = build_plugin("refiner", {
-        "name": "patch", "runtime": "onnxruntime", "precision": precision, "threads": 2,
+        "name": "patch", "runtime": "onnxruntime", "precision": precision,
         "calibration": {"dataset": {"name": "labelme", "root": str(labelme_root), "split": "train"}, "images": 4}})
     camera = Camera()
     runs: list[dict[str, float]] = []
