@@ -255,9 +255,10 @@ def _tab5(summary: Summary, frame: pd.DataFrame, out: Path) -> None:
         return
     summary.section(title, write_tables(table, out, "tab5", caption="Tab. 5: size and speed per detector, backend "
                                         "and precision."))
-    ok = frame[frame["status"] == "ok"]
+    # sizes do not depend on the run: any ok record of the detector alone counts (PoseResNet has no speed run);
+    # a refiner adds its own to a refined pipeline's
+    ok = frame[(frame["status"] == "ok") & (frame["refiner"] == "none")]
     rows = []
-    # sizes do not depend on the run: any ok record of the detector counts (PoseResNet has no speed run)
     for detector in ("lightpointnet", "poseresnet"):
         mine = ok[ok["detector"] == detector]
         for metric, quantity, unit, scale in (("params", "parameters", "M", 1e6),

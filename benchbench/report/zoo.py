@@ -1,7 +1,7 @@
 """python -m benchbench.report.zoo RESULTS_DIR --out docs/model-zoo.md: the model zoo page from reference records.
 
 One section per detector: its weights file and size, parameters and MACs, its accuracy and D gain on
-each data of the records (detector alone: tracker=none, PyTorch, the whole data), and its frames per
+each data of the records (detector alone: no refiner, tracker=none, PyTorch, the whole data), and its frames per
 second on each backend and precision of the speed runs (Tab. 5).
 """
 
@@ -128,6 +128,8 @@ def zoo_page(roots: list[Path]) -> str:
     frame = load_records(folders)
     if frame.empty:
         raise ValueError(f"no records under {', '.join(map(str, roots))}")
+    # a detector's page is about its own points and network: a refined pipeline is a row of the reports instead
+    frame = frame[frame["refiner"] == "none"]
     accuracy, speed = accuracy_table(frame), speed_table(frame)
     shown = ", ".join(f"`{_shown(f, roots)}`" for f in folders)
     lines = ["# Model zoo", "",
