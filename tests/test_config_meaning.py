@@ -15,7 +15,7 @@ from support.inprocess import run_once
     (["detector.batch_size=0"], "detector.batch_size=0: expected an integer in 1..4096"),
     (["detector.batch_size=-3"], "detector.batch_size=-3: expected an integer in 1..4096"),
     (["detector.device=gpu"], "detector.device='gpu': expected cpu, cuda, cuda:N, mps or xpu[:N]"),
-    (["+detector.wieghts=my.pt"], "detector.wieghts='my.pt': expected an option of detector 'lightpointnet': name, weights"),
+    (["+detector.wieghts=my.pt"], "detector.wieghts='my.pt': expected an option of detector 'lightpointnet_skip': name, weights"),
     (["batch_size=100000000"], "batch_size=100000000: expected an integer in 1..4096"),
     (["speed.batch=100000000"], "speed.batch=100000000: expected an integer in 1..4096"),
     (["detector=template_line", "detector.blur_ksize=4"], "detector.blur_ksize=4: expected an odd integer (1: no blur)"),

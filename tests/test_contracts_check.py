@@ -97,8 +97,8 @@ def misbehaving(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 def labelme_run(out: Path, root: Path, *overrides: str) -> dict:
-    """One run on the hand-built LabelMe test split (6 images of 256×256)."""
-    return run_once(out, "dataset=labelme", f"dataset.root={root}", "dataset.split=test", *overrides)
+    """One run on the hand-built LabelMe test split (6 images of 256×256), the detector's points unrefined."""
+    return run_once(out, "dataset=labelme", f"dataset.root={root}", "dataset.split=test", "refiner=none", *overrides)
 
 
 @pytest.mark.parametrize("overrides, wrong", [

@@ -44,7 +44,7 @@ def test_the_warning_is_printed_and_recorded(tmp_path: Path) -> None:
             "tracker=none", "speed.repeats=2", f"output.dir={out}"]
     result = run_benchbench(Path(sys.executable), *args, cwd=tmp_path)
     assert result.returncode == 0, result.stderr
-    assert "warning: detector 'lightpointnet' was trained with P_w on the flange_tip" in result.stdout
+    assert "warning: detector 'lightpointnet_skip' was trained with P_w on the flange_tip" in result.stdout
     (record,) = [json.loads(p.read_text()) for p in (out / "records").glob("*.json")]
     assert record["status"] == "ok" and record["warnings"] == [next(
         line.split("warning: ", 1)[1] for line in result.stdout.splitlines() if "warning: " in line)]

@@ -167,9 +167,10 @@ def test_rows_are_set_one_table_per_data_with_only_the_keys_that_vary_in_it(repo
     table = reference_table(records)
     data = table.index.to_frame(index=False)[["dataset", "dataset.swing_shifts", "corruption"]].astype(str)
     assert len(page.tables) == len(page.headings) == len(data.drop_duplicates())
-    assert "dataset=synthetic_stills, dataset.swing_shifts=7, corruption=none, tracker=none (3 rows)" in page.headings
+    assert "dataset=synthetic_stills, dataset.swing_shifts=7, corruption=none, tracker=none (5 rows)" in page.headings
     for columns, heading in zip(page.tables, page.headings):
-        assert columns[0] in ("detector", "detector, tracker"), heading  # the one key column, first
+        keys = columns[0].split(", ")  # the one key column, first: the pipeline's axes that vary in the data
+        assert keys[0] == "detector" and set(keys) <= {"detector", "refiner", "tracker"}, heading
         assert not {"dataset", "corruption", "tracker"} & set(columns), heading
         assert "bin_0_1.P_w" in columns and "disp_gain.raw" in columns
     sequences = page.tables[page.headings.index(next(h for h in page.headings if "synthetic_sequences" in h))]

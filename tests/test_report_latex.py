@@ -117,9 +117,11 @@ def test_the_paper_tables_are_one_tabular_in_one_size_rows_by_detector(paper_tab
     header = fig9.split("\\midrule")[0]
     assert header.count("0--1 px") == 2 and "\\multicolumn{4}{c}{P$_w$ x-error (\\%)}" in header
     body = fig9.split("\\midrule")[1].split("\\bottomrule")[0]
-    detectors = [line.split(" & ")[0] for line in body.strip().splitlines()]
+    # one block per detector, a row per refiner in it (the paper's detectors alone, and the refined pipelines)
+    detectors = re.findall(r"\\emph\{([^}]*)\}", body)
     assert detectors == ["blazepose", "lightpointnet", "lightpointnet\\_clean", "lightpointnet\\_skip", "poseresnet",
                          "receptionnet", "template\\_line"]
+    assert [line.split(" & ")[0] for line in body.strip().splitlines() if " & " in line].count("patch") == 2
     assert "corruption=none, tracker=none" in fig9 and "samples=767" in fig9  # all full test split
 
 

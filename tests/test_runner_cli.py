@@ -13,7 +13,7 @@ from benchbench.run.__main__ import CONF_DIR
 from benchbench.run.schema import default_choices
 from support.venvs import run_benchbench
 
-EXAMPLE = ["detector=example_edges", "tracker=example_shift", "corruption=example_roll"]
+EXAMPLE = ["detector=example_edges", "tracker=example_shift", "corruption=example_roll", "refiner=none"]
 
 
 def records(out: Path) -> list[dict]:

@@ -22,7 +22,7 @@ def message(axis: str, name: str, option: str) -> str:
 
 
 @pytest.mark.parametrize("args, expected", [
-    (["detector.rowfrom=3"], ("detector", "lightpointnet", "rowfrom")),  # the default detector
+    (["detector.rowfrom=3"], ("detector", "lightpointnet_skip", "rowfrom")),  # the default detector
     (["tracker=kalman", "tracker.rowfrom=3"], ("tracker", "kalman", "rowfrom")),
     (["-m", "experiment=tab4", "tracker.th0=1"], ("tracker", "rule_engine", "th0")),  # the preset's first tracker
     (["-m", "detector=lightpointnet,template_line", "detector.weights=w.pt"], ("detector", "template_line", "weights")),
@@ -38,5 +38,5 @@ def test_the_command_stops_with_the_one_line(tmp_path: Path) -> None:
     result = run_benchbench(Path(sys.executable), "detector.rowfrom=3", f"output.dir={tmp_path}", cwd=tmp_path)
     assert result.returncode == 2
     lines = [line for line in result.stderr.splitlines() if line.strip()]
-    assert lines == [f"benchbench: {message('detector', 'lightpointnet', 'rowfrom')}"]
+    assert lines == [f"benchbench: {message('detector', 'lightpointnet_skip', 'rowfrom')}"]
     assert "+detector" not in result.stderr and not (tmp_path / "records").exists()
