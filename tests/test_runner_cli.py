@@ -37,6 +37,8 @@ def test_help_explains_axes_and_examples(plugin_python, tmp_path):
     defaults = default_choices(CONF_DIR)
     for words in axes:
         assert words[-1] == f"{', '.join(defaults[words[0].removesuffix('=NAME')])})"
+    # the presets of whole pipelines, each with the first comment line of its YAML
+    assert "  pipeline=paper    The paper's pipeline" in result.stdout
 
 
 def test_list_shows_the_example_with_its_distribution(plugin_python, tmp_path):

@@ -41,6 +41,9 @@ Run options:
 Presets (conf/experiment/, a sweep each; run with -m):
 {presets}
 
+Pipelines (conf/pipeline/, a whole pipeline by one name):
+{pipelines}
+
 Hydra:
   -m, --multirun    sweep the cross-product of comma-separated values
   --cfg job         print the resolved config and exit
@@ -77,17 +80,17 @@ def axes_help() -> str:
 
 def help_text() -> str:
     """The command's help, its defaults read from config.yaml and the run schema."""
-    return HELP.format(axes=axes_help(), presets=presets(), seed=RunSchema.seed, batch_size=RunSchema.batch_size,
+    return HELP.format(axes=axes_help(), presets=presets(), pipelines=presets("pipeline"), seed=RunSchema.seed, batch_size=RunSchema.batch_size,
                        output_dir=OutputConfig.dir)
 
 
-def presets() -> str:
-    """One line per experiment preset: its name and the first comment line of its YAML."""
+def presets(group: str = "experiment") -> str:
+    """One line per preset of a config group (conf/<group>/): its name and the first comment line of its YAML."""
     lines = []
-    for path in sorted((CONF_DIR / "experiment").glob("*.yaml")):
+    for path in sorted((CONF_DIR / group).glob("*.yaml")):
         comments = [line.lstrip("# ").strip() for line in path.read_text().splitlines() if line.startswith("#")]
         first = next((c for c in comments if c and not c.startswith("@package")), "")
-        lines.append(f"  experiment={path.stem:<8} {first}")
+        lines.append(f"  {group}={path.stem:<8} {first}")
     return "\n".join(lines)
 
 
