@@ -186,8 +186,9 @@ def train(config: RefinerTrainConfig, command: str = "") -> Path:
     """Train the refiner; returns the path of its best checkpoint."""
     if config.threads:
         torch.set_num_threads(config.threads)
-    if config.context and config.context % config.patch:
-        raise ValueError(f"context must be a multiple of patch ({config.patch}), got {config.context}")
+    # built first: a network option it refuses (a context that is no multiple of the patch) stops before any data loads
+    torch.manual_seed(config.seed)
+    net = PatchRefinerNet(**network_options(config))
     run_dir = Path(config.run_dir) if config.run_dir else trained_refiner_dir(config.refiner)
     run_dir.mkdir(parents=True, exist_ok=True)
     payload = read_resume(run_dir, PROGRAM) if config.resume else None
@@ -202,8 +203,6 @@ def train(config: RefinerTrainConfig, command: str = "") -> Path:
         val_centres = np.where(np.isfinite(first), first, val_split.keypoints).astype(np.float32)
     else:
         val_centres = jittered(val_split.keypoints, config.jitter_px, np.random.default_rng([config.seed, 1]))
-    torch.manual_seed(config.seed)
-    net = PatchRefinerNet(**network_options(config))
     corrupted = corrupted_copy(train_split, config.corruption, config.seed) if config.corrupt_fraction > 0 else None
 
     def centres(index: np.ndarray, rng: np.random.Generator) -> np.ndarray:
