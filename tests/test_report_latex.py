@@ -21,7 +21,7 @@ from benchbench.report.tables import make_table
 REPO = Path(__file__).resolve().parents[1]
 RECORDS = REPO / "results" / "records"
 TABLES = ("metrics", "tab4", "tab5", "precision")
-PAPER = ("fig9_bins", "fig13_bins", "tab4", "tab5")
+PAPER = ("fig9_bins", "fig13_bins", "tab4_delta", "tab4", "tab5")
 """The paper's tables that must fit the page as they are, shrunk by nothing."""
 SIZES = ("\\small", "\\footnotesize", "\\scriptsize")
 needs_pdflatex = pytest.mark.skipif(shutil.which("pdflatex") is None, reason="pdflatex not installed (apt-get "

@@ -23,13 +23,20 @@ def test_paper_writes_every_table_and_sets_paper_values_beside_measured_ones(tmp
     assert any("lightpointnet" in line and "%" in line.split("|")[3] and "≈ 70% (paper)" in line
                for line in summary.splitlines())
     assert "| – | – |" in summary  # rows the paper gives no value for
-    for stem in ("fig9_bins", "fig13_bins", "fig13ab", "tab4", "tab5", "precision"):
+    for stem in ("fig9_bins", "fig13_bins", "fig13ab", "tab4_delta", "tab4", "tab5", "precision"):
         for suffix in (".md", ".tex", ".csv"):
             assert (tmp_path / f"{stem}{suffix}").stat().st_size > 0
     for figure in ("fig9_bins_P_w", "fig13_bins_mean3"):
         for suffix in (".pdf", ".svg", ".png"):
             assert (tmp_path / f"{figure}{suffix}").stat().st_size > 0
     assert set(PAPER_VALUES) and all(v["value"] in summary for v in PAPER_VALUES.values())
+    # Tab. 4 leads with ΔD, and each sequence and detector starts with the detector's own points (tracker none)
+    assert summary.index("tab4_delta.md") < summary.index("`tab4.md`")
+    tab4 = pd.read_csv(tmp_path / "tab4_delta.csv")
+    assert list(tab4.columns[4:]) == ["disp_drmse_mm", "disp_bias_mm", "disp_gain", "disp_gain.ci", "disp_jitter_mm"]
+    assert tab4["disp_drmse_mm"].notna().any()
+    firsts = tab4.groupby(["sequence", "detector", "refiner"], sort=False)["tracker"].first()
+    assert set(firsts) == {"none"}
     # Fig. 13 (a) against (b): the clean-trained network loses more to the corruptions than the augmented one
     trainings = pd.read_csv(tmp_path / "fig13ab.csv").set_index("detector")
     drop = trainings["Δ bin_0_1.mean3"]

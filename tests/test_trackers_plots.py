@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import html
 import subprocess
 import sys
 
@@ -12,7 +13,9 @@ import pytest
 
 from benchbench.core.config import build_plugin
 from benchbench.plots.__main__ import main, tracker_label
-from benchbench.plots.trajectory import TrackedRun, corner_intervals, plot_trajectory
+from benchbench.metrics.delta import centred_rmse
+from benchbench.metrics.sequence import displacements, read_frames
+from benchbench.plots.trajectory import TrackedRun, corner_intervals, delta_view, plot_trajectory
 from benchbench.visual.tracked import VERDICT_COLOURS, draw_tracked_frame, write_tracked_video
 from support.figures import assert_figure_files
 from support.planted_trajectories import plant, frames_table
@@ -121,3 +124,23 @@ def test_video_checks_its_inputs(tmp_path):
         write_tracked_video(images, points, ["accepted"] * 2, tmp_path / "x.mp4", fps=30)
     with pytest.raises(ValueError, match="2 images for 3"):
         write_tracked_video(images[:2], points, ["accepted"] * 3, tmp_path / "x.mp4", fps=30)
+
+
+def test_delta_view_removes_the_bias_and_gives_the_delta_error():
+    truth = pd.Series(10.0 + np.sin(np.linspace(0, 6, 200)))
+    noise = np.random.default_rng(0).normal(0.0, 0.3, 200)
+    view, rmse = delta_view(truth + 2.5 + noise, truth)  # a constant bias of 2.5 mm on top of the noise
+    assert np.mean(view - (truth - truth.mean())) == pytest.approx(0.0, abs=1e-12)
+    assert rmse == pytest.approx(np.std(noise), rel=1e-9)
+
+
+def test_delta_trajectory_names_each_lines_delta_error(tmp_path):
+    runs = tables(tmp_path)
+    out = tmp_path / "delta.png"
+    assert main(["trajectory", str(runs[0]), str(runs[1]), "--delta", "--out", str(out)]) == 0
+    svg = html.unescape((tmp_path / "delta.svg").read_text())
+    assert "ΔD (mm)" in svg and "▼ inherited" in svg and "○ corrected" in svg
+    frames = read_frames(runs[1] / "predictions.csv")
+    d = displacements(frames[frames["sequence"] == "seq_a"])
+    kalman = centred_rmse((d["D_pred_mm"] - d["D_gt_mm"]).to_numpy(), np.zeros(len(d)))
+    assert f"with tracker kalman (ΔD RMSE {kalman:.2f} mm)" in svg

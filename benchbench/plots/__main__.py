@@ -57,6 +57,8 @@ def build_parser() -> argparse.ArgumentParser:
     trajectory.add_argument("--sequence", action="append", help="only this sequence (repeatable; default: all)")
     trajectory.add_argument("--frames", type=frame_range, help="frame range A:B (inclusive), e.g. 2700:3000")
     trajectory.add_argument("--label", action="append", help="legend name of each run in order (default: its tracker)")
+    trajectory.add_argument("--delta", action="store_true", help="draw ΔD, the system's output: each D less its mean "
+                            "over the sequence and its own bias, with each line's ΔD RMSE in its panel's legend")
     curve = commands.add_parser(
         "training", help="validation error per epoch of training runs (their last.pt), one after another",
         description="Draw the validation mean x-error and the 0-1 px share per epoch of one or more "
@@ -84,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
         labels += [tracker_label(table) for table in tables[len(labels):]]
         runs = [TrackedRun(frames=read_frames(table), label=label) for table, label in zip(tables, labels)]
         out = args.out or tables[0].parent / "trajectory.png"
-        print("\n".join(map(str, plot_trajectory(runs, out, sequences=args.sequence, frame_range=args.frames))))
+        print("\n".join(map(str, plot_trajectory(runs, out, sequences=args.sequence, frame_range=args.frames, delta=args.delta))))
     except (FileNotFoundError, ValueError) as exc:
         print(f"benchbench.plots: {exc}", file=sys.stderr)
         return 2

@@ -88,6 +88,18 @@ TAB4_TRACKED = "disp_rmse_mm"
 """Tab. 4's column of the tracked result, one per tracker."""
 
 
+TAB4_DELTA: tuple[str, ...] = ("disp_drmse_mm", "disp_bias_mm", "disp_gain", "disp_gain.ci", "disp_jitter_mm")
+"""Tab. 4's lead, the system's output: the ΔD error, the bias it leaves out, the gain with its interval, the jitter."""
+
+
+def paper_tab4_delta(table: pd.DataFrame) -> pd.DataFrame:
+    """Tab. 4's lead: ΔD per sequence, detector and tracker (tracker none, the detector's own points, first)."""
+    keys = [n for n in table.index.names if n != "tracker"] + ["tracker"]
+    flat = table.reset_index()
+    flat = flat.assign(plain=flat["tracker"] != "none").sort_values([*keys[:-1], "plain", "tracker"], kind="stable")
+    return flat.set_index(keys)[[c for c in TAB4_DELTA if c in flat.columns]]
+
+
 def paper_tab4(table: pd.DataFrame) -> pd.DataFrame:
     """Tab. 4 as a paper sets it: per sequence and detector the frames and implausible shares, and the D RMSE
     under each tracker side by side (tracker none first: the detector's own points)."""
@@ -231,17 +243,21 @@ def _fig13ab(summary: Summary, frame: pd.DataFrame, out: Path) -> None:
 
 
 def _tab4(summary: Summary, frame: pd.DataFrame, out: Path) -> None:
-    title = "Tab. 4: implausible detections per sequence, detector and tracker"
+    title = "Tab. 4: ΔD and implausible detections per sequence, detector and tracker"
     try:
         table = tab4(frame)
     except (ValueError, KeyError) as exc:
         summary.section(title, [], f"no records for Tab. 4 ({exc})")
         return
-    written = write_tables(paper_tab4(table), out, "tab4", best_within="sequence", caption="Tab. 4: implausible "
-                           "detections per sequence and detector (share of frames breaking any rule and each rule "
-                           "of Tab. 3), and the error of D under each tracker.")
+    written = write_tables(paper_tab4_delta(table), out, "tab4_delta", best_within="sequence", caption="Tab. 4, "
+                           "ΔD: per sequence, detector and tracker the error of ΔD (D's error less its mean over the "
+                           "sequence), the bias it leaves out, D's gain with its 95% interval, and D's jitter.")
+    written += write_tables(paper_tab4(table), out, "tab4", best_within="sequence", caption="Tab. 4: implausible "
+                            "detections per sequence and detector (share of frames breaking any rule and each rule "
+                            "of Tab. 3), and the error of D under each tracker.")
     summary.section(title, written,
-                    f"{len(table)} rows; the paper's Tab. 4 counts come from its own video: paper value –.")
+                    f"{len(table)} rows; ΔD first (tab4_delta), then the paper's implausible detections (tab4), whose "
+                    "counts come from its own video: paper value –.")
 
 
 def _tab5(summary: Summary, frame: pd.DataFrame, out: Path) -> None:
