@@ -154,8 +154,14 @@ def test_training_from_a_detectors_own_points_with_a_context_patch(labelme_root:
 
 
 def test_a_cascade_refuses_a_detector_fitted_at_run_time(labelme_root: Path, tmp_path: Path) -> None:
-    with pytest.raises(ValueError, match="cascade detector 'template_line' is fitted"):
+    with pytest.raises(SystemExit, match="cascade='template_line': expected detectors that predict as they are built"):
         train_on_drawn_edges(labelme_root, tmp_path, "max_steps=1", "cascade=[template_line]")
+
+
+def test_a_context_that_is_no_multiple_of_the_patch_is_one_line_naming_both(labelme_root: Path, tmp_path: Path) -> None:
+    with pytest.raises(SystemExit, match=r"^python -m benchbench.train: context=20: expected 0 or a multiple of patch \(16\)$"):
+        train_on_drawn_edges(labelme_root, tmp_path, "max_steps=1", "context=20")
+    assert not (tmp_path / "last.pt").exists()
 
 
 @pytest.mark.parametrize("context", [0, 32])

@@ -19,6 +19,7 @@ from torch import nn
 
 from benchbench.core.keypoints import POINT_NAMES
 from benchbench.core.paths import cache_dir
+from benchbench.core.problems import ConfigError, ConfigProblem
 
 
 def trained_refiner_dir(name: str) -> Path:
@@ -79,7 +80,7 @@ class PatchRefinerNet(nn.Module):
     def __init__(self, patch: int = 48, width: int = 32, hidden: int = 128, context: int = 0) -> None:
         super().__init__()
         if context and context % patch:
-            raise ValueError(f"context must be a multiple of patch ({patch}), got {context}")
+            raise ConfigError([ConfigProblem("context", context, f"0 or a multiple of patch ({patch})")])
         self.patch = patch
         self.context = context
         self.channels = 6 if context else 3

@@ -10,6 +10,7 @@ from typing import Any, Callable, Mapping
 
 from omegaconf import OmegaConf
 
+from benchbench.core.problems import BadInputError, ConfigError
 from benchbench.core.registry import PluginError
 from benchbench.train.help import command_help
 from benchbench.training import detector, refiner, roi
@@ -81,7 +82,10 @@ def run_command(command: Command, args: list[str], line: str) -> int:
     if show:
         print(OmegaConf.to_yaml(node))
         return 0
-    print(command.train(OmegaConf.to_object(node), line))
+    try:
+        print(command.train(OmegaConf.to_object(node), line))
+    except (ConfigError, BadInputError) as exc:  # a value or a file the training cannot use: one message, no trace
+        raise SystemExit(f"{PROGRAM}: {exc}") from None
     return 0
 
 

@@ -18,6 +18,7 @@ from benchbench.core.config import build_plugin
 from benchbench.core.contracts import LearnedDetector
 from benchbench.core.hashing import key_of
 from benchbench.core.paths import cache_dir
+from benchbench.core.problems import ConfigError, ConfigProblem
 from benchbench.training.splits import Split
 
 CHUNK = 256
@@ -33,8 +34,8 @@ def detector_points(detector: str, split: Split) -> np.ndarray:
     """float32 N×3×2 points of the detector plugin `detector` (shipped or trained weights) on the split's crops."""
     plugin = build_plugin("detector", {"name": detector})
     if plugin.fit_split is not None:
-        raise ValueError(f"cascade detector {detector!r} is fitted on a split at run time; "
-                         "a cascade takes detectors that predict as they are built (learned ones)")
+        raise ConfigError([ConfigProblem("cascade", detector, "detectors that predict as they are built (learned "
+                                         "ones), not one fitted on a split at run time")])
     path = cascade_file(plugin.fingerprint(), split.fingerprint)
     if path.is_file():
         points = np.load(path)
