@@ -16,6 +16,7 @@ COMMANDS: dict[str, str] = {
     "data": "benchbench.data",
     "corruptions": "benchbench.plots.corruptions",
     "plots": "benchbench.plots",
+    "retrack": "benchbench.run.retrack",
 }
 
 

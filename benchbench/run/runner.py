@@ -188,9 +188,7 @@ def evaluate(stages: Stages, cfg: DictConfig, run_dir: Path) -> tuple[dict[str, 
         video_dir=run_dir / "videos" if cfg.output.video else None,
     )
     loop.warm_up(cfg.speed.warmup)
-    if cfg.limit:
-        stages.dataset.take(cfg.limit)
-    samples = itertools.islice(iter(stages.dataset), cfg.limit) if cfg.limit else iter(stages.dataset)
+    samples = limited_samples(stages.dataset, cfg.limit)
     total = min(len(stages.dataset), cfg.limit) if cfg.limit else len(stages.dataset)
     world = WorldTime()
     corrupted = corrupt_all(samples, stages, cfg.corruption.severity, cfg.seed, world)
@@ -207,6 +205,14 @@ def evaluate(stages: Stages, cfg: DictConfig, run_dir: Path) -> tuple[dict[str, 
         metrics.update(measure_detector_speed(stages.detector, loop.predict, speed, cfg.seed, stages.backend.config.name))
     timings = {"pipeline_s": loop.clock.pipeline_s, "frames": float(len(frames))}
     return metrics, timings, frames
+
+
+def limited_samples(dataset: Dataset, limit: int | None) -> Iterator[Sample]:
+    """The dataset's samples, its first `limit` only where given (a dataset that makes its data makes only those)."""
+    if limit:
+        dataset.take(limit)
+        return itertools.islice(iter(dataset), limit)
+    return iter(dataset)
 
 
 def fit_samples(detector: Detector, train: Dataset, name: str) -> list[Sample]:
