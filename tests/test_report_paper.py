@@ -33,7 +33,9 @@ def test_paper_writes_every_table_and_sets_paper_values_beside_measured_ones(tmp
     # Tab. 4 leads with ΔD, and each sequence and detector starts with the detector's own points (tracker none)
     assert summary.index("tab4_delta.md") < summary.index("`tab4.md`")
     tab4 = pd.read_csv(tmp_path / "tab4_delta.csv")
-    assert list(tab4.columns[4:]) == ["disp_drmse_mm", "disp_bias_mm", "disp_gain", "disp_gain.ci", "disp_jitter_mm"]
+    assert list(tab4.columns[4:]) == ["disp_drmse_mm", "disp_bias_mm", "disp_gain", "disp_gain.ci", "disp_jitter_mm",
+                                     "gain_measured"]
+    assert set(tab4["gain_measured"].dropna()) <= {"yes", "no"}
     assert tab4["disp_drmse_mm"].notna().any()
     firsts = tab4.groupby(["sequence", "detector", "refiner"], sort=False)["tracker"].first()
     assert set(firsts) == {"none"}

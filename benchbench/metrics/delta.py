@@ -17,6 +17,9 @@ import numpy as np
 
 Z_975 = 1.959963984540054
 """The standard normal's 97.5% quantile."""
+GAIN_CI_MEASURED = 0.1
+"""Half-width of a gain's 95% interval up to which a sequence measures a gain; wider, it moves too little for its
+noise and its gain says nothing."""
 
 
 def centred(values: np.ndarray, groups: np.ndarray) -> np.ndarray:

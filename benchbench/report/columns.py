@@ -68,6 +68,7 @@ SPECS: dict[str, Column] = {
     "disp_gain.raw": Column("D gain raw", "D gain raw", decimals=3),
     "disp_gain.ci": Column("D gain ±95%", "D gain $\\pm$95\\%", decimals=3),
     "disp_gain.raw.ci": Column("D gain raw ±95%", "D gain raw $\\pm$95\\%", decimals=3),
+    "gain_measured": Column("gain measured", "gain measured"),
     "disp_drmse_mm": Column("ΔD RMSE (mm)", "$\\Delta$D RMSE (mm)", decimals=2, better=LOW),
     "disp_drmse_mm.raw": Column("ΔD RMSE raw (mm)", "$\\Delta$D RMSE raw (mm)", decimals=2, better=LOW),
     "params": Column("params (M)", "params (M)", 1e-6, 2, LOW),

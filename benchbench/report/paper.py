@@ -12,9 +12,11 @@ import sys
 from pathlib import Path
 from typing import Any, Callable
 
+import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
+from benchbench.metrics.delta import GAIN_CI_MEASURED
 from benchbench.records.table import load_records
 from benchbench.report.blocks import is_data_key
 from benchbench.report.cells import MISSING, key_text
@@ -97,7 +99,12 @@ def paper_tab4_delta(table: pd.DataFrame) -> pd.DataFrame:
     keys = [n for n in table.index.names if n != "tracker"] + ["tracker"]
     flat = table.reset_index()
     flat = flat.assign(plain=flat["tracker"] != "none").sort_values([*keys[:-1], "plain", "tracker"], kind="stable")
-    return flat.set_index(keys)[[c for c in TAB4_DELTA if c in flat.columns]]
+    table = flat.set_index(keys)[[c for c in TAB4_DELTA if c in flat.columns]]
+    if "disp_gain.ci" in table.columns:
+        interval = table["disp_gain.ci"]
+        table["gain_measured"] = np.where(interval <= GAIN_CI_MEASURED, "yes", "no")
+        table.loc[interval.isna(), "gain_measured"] = None
+    return table
 
 
 def paper_tab4(table: pd.DataFrame) -> pd.DataFrame:
@@ -251,7 +258,9 @@ def _tab4(summary: Summary, frame: pd.DataFrame, out: Path) -> None:
         return
     written = write_tables(paper_tab4_delta(table), out, "tab4_delta", best_within="sequence", caption="Tab. 4, "
                            "ΔD: per sequence, detector and tracker the error of ΔD (D's error less its mean over the "
-                           "sequence), the bias it leaves out, D's gain with its 95% interval, and D's jitter.")
+                           "sequence), the bias it leaves out, D's gain with its 95% interval, and D's jitter; gain "
+                           f"measured: the interval within ±{GAIN_CI_MEASURED} (wider, the sequence moves too little "
+                           "for its noise to measure a gain).")
     written += write_tables(paper_tab4(table), out, "tab4", best_within="sequence", caption="Tab. 4: implausible "
                             "detections per sequence and detector (share of frames breaking any rule and each rule "
                             "of Tab. 3), and the error of D under each tracker.")
