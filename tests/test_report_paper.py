@@ -33,11 +33,12 @@ def test_paper_writes_every_table_and_sets_paper_values_beside_measured_ones(tmp
     # Tab. 4 leads with ΔD, and each sequence and detector starts with the detector's own points (tracker none)
     assert summary.index("tab4_delta.md") < summary.index("`tab4.md`")
     tab4 = pd.read_csv(tmp_path / "tab4_delta.csv")
-    assert list(tab4.columns[4:]) == ["disp_drmse_mm", "disp_bias_mm", "disp_gain", "disp_gain.ci", "disp_jitter_mm",
-                                     "gain_measured"]
+    assert list(tab4.columns[3:]) == ["disp_drmse_mm", "disp_bias_mm", "disp_gain", "disp_gain.ci", "gain_measured",
+                                     "disp_jitter_mm"]
     assert set(tab4["gain_measured"].dropna()) <= {"yes", "no"}
     assert tab4["disp_drmse_mm"].notna().any()
-    firsts = tab4.groupby(["sequence", "detector", "refiner"], sort=False)["tracker"].first()
+    firsts = tab4.groupby(["sequence", "pipeline"], sort=False)["tracker"].first()
+    assert "lightpointnet_skip+patch" in set(tab4["pipeline"])
     assert set(firsts) == {"none"}
     # Fig. 13 (a) against (b): the clean-trained network loses more to the corruptions than the augmented one
     trainings = pd.read_csv(tmp_path / "fig13ab.csv").set_index("detector")

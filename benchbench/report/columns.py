@@ -124,6 +124,10 @@ def column_spec(key: str) -> Column:
     return Column(key, latex_escape(key))
 
 
+GAIN_PARTS: dict[str, str] = {"disp_gain": "slope", "disp_gain.ci": "$\\pm$95\\%", "gain_measured": "known"}
+"""The gain's columns under one 'D gain' heading where they stand side by side (Tab. 4's ΔD table)."""
+
+
 @dataclass(frozen=True)
 class Header:
     """A column's header in two lines: a group its neighbours may share, its label under it, and the whole label."""
@@ -147,4 +151,6 @@ def header(key: str) -> Header:
         return Header(f"{POINTS[point][1]} x-error (\\%)", BINS[name][1], spec)
     if name == "implausible_rate":
         return Header("implausible (\\%) by rule", latex_escape(point.removeprefix("rule")) if point else "any", spec)
+    if key in GAIN_PARTS:
+        return Header("D gain", GAIN_PARTS[key], spec)
     return Header(None, spec.latex, spec)

@@ -6,6 +6,8 @@ from typing import Iterable
 
 import pandas as pd
 
+from benchbench.report.blocks import is_data_key
+
 AXES: tuple[str, ...] = ("detector", "refiner", "tracker", "corruption", "backend", "dataset", "roi")
 NO_EFFECT: tuple[str, ...] = ("cfg.force", "cfg.output.", "cfg.dataset.cache_dir", "cfg.dataset.workers")
 """Options that change where and whether a run writes, never what it measures."""
@@ -40,10 +42,14 @@ def varying(frame: pd.DataFrame, by: list[str], columns: Iterable[str]) -> list[
 
 
 def honest_by(frame: pd.DataFrame, by: list[str], candidates: Iterable[str] | None = None) -> list[str]:
-    """`by` plus, one at a time, every axis and then config option (or only `candidates`) that differs within a row."""
+    """`by` plus, one at a time, every axis, then option of the data, then other config option (or only `candidates`)
+    that differs within a row."""
     by = list(by)
     if candidates is None:
-        phases = [[c for c in AXES if c in frame.columns], config_columns(frame)]
+        options = config_columns(frame)
+        # the data's own options first: two runs on other data are other rows whatever else differs
+        phases = [[c for c in AXES if c in frame.columns], [c for c in options if is_data_key(c)],
+                  [c for c in options if not is_data_key(c)]]
     else:
         phases = [list(candidates)]
     for pool in phases:

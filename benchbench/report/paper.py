@@ -90,6 +90,23 @@ TAB4_TRACKED = "disp_rmse_mm"
 """Tab. 4's column of the tracked result, one per tracker."""
 
 
+def pipeline_name(detector: str, refiner: str = "none") -> str:
+    """A pipeline as one name: the detector, with its refiner after a + where it has one (lightpointnet_skip+patch)."""
+    return "+".join(v for v in (detector, refiner) if v != "none")
+
+
+def by_pipeline(table: pd.DataFrame) -> pd.DataFrame:
+    """The table with its detector and refiner row keys as one `pipeline` key in their place (narrower in print)."""
+    names = list(table.index.names)
+    if "detector" not in names or "refiner" not in names:
+        return table
+    flat = table.reset_index()
+    flat.insert(names.index("detector"), "pipeline", [pipeline_name(d, r) for d, r in zip(flat["detector"], flat["refiner"])])
+    keys = [n for n in names if n != "refiner"]
+    keys[keys.index("detector")] = "pipeline"
+    return flat.drop(columns=["detector", "refiner"]).set_index(keys)
+
+
 TAB4_DELTA: tuple[str, ...] = ("disp_drmse_mm", "disp_bias_mm", "disp_gain", "disp_gain.ci", "disp_jitter_mm")
 """Tab. 4's lead, the system's output: the ΔD error, the bias it leaves out, the gain with its interval, the jitter."""
 
@@ -102,8 +119,9 @@ def paper_tab4_delta(table: pd.DataFrame) -> pd.DataFrame:
     table = flat.set_index(keys)[[c for c in TAB4_DELTA if c in flat.columns]]
     if "disp_gain.ci" in table.columns:
         interval = table["disp_gain.ci"]
-        table["gain_measured"] = np.where(interval <= GAIN_CI_MEASURED, "yes", "no")
-        table.loc[interval.isna(), "gain_measured"] = None
+        measured = pd.Series(np.where(interval <= GAIN_CI_MEASURED, "yes", "no"), index=table.index, dtype=object)
+        measured[interval.isna()] = None
+        table.insert(table.columns.get_loc("disp_gain.ci") + 1, "gain_measured", measured)
     return table
 
 
@@ -204,7 +222,7 @@ def _bins(summary: Summary, frame: pd.DataFrame, figure: str, corruption: str, o
     for index, values in table.iterrows():
         keys = dict(zip(names, index if isinstance(index, tuple) else (index,)))
         # the paper's rows are plain detectors; a refined pipeline is its own row without a paper value
-        pipeline = "+".join(v for v in (keys["detector"], keys.get("refiner", "none")) if v != "none")
+        pipeline = pipeline_name(keys["detector"], keys.get("refiner", "none"))
         rows.append(("P_w in 0–1 px", _row_label(index, names), _percent(values["bin_0_1.P_w"]),
                      f"{stem}.{pipeline}.bin_0_1.P_w"))
     summary.headlines(rows)
@@ -256,12 +274,12 @@ def _tab4(summary: Summary, frame: pd.DataFrame, out: Path) -> None:
     except (ValueError, KeyError) as exc:
         summary.section(title, [], f"no records for Tab. 4 ({exc})")
         return
-    written = write_tables(paper_tab4_delta(table), out, "tab4_delta", best_within="sequence", caption="Tab. 4, "
+    written = write_tables(by_pipeline(paper_tab4_delta(table)), out, "tab4_delta", best_within="sequence", caption="Tab. 4, "
                            "ΔD: per sequence, detector and tracker the error of ΔD (D's error less its mean over the "
-                           "sequence), the bias it leaves out, D's gain with its 95% interval, and D's jitter; gain "
-                           f"measured: the interval within ±{GAIN_CI_MEASURED} (wider, the sequence moves too little "
-                           "for its noise to measure a gain).")
-    written += write_tables(paper_tab4(table), out, "tab4", best_within="sequence", caption="Tab. 4: implausible "
+                           "sequence), the bias it leaves out, D's gain (its slope, 95% interval and whether that is "
+                           f"known: the interval within ±{GAIN_CI_MEASURED}; wider, the sequence moves too little for its "
+                           "noise to measure a gain), and D's jitter.")
+    written += write_tables(by_pipeline(paper_tab4(table)), out, "tab4", best_within="sequence", caption="Tab. 4: implausible "
                             "detections per sequence and detector (share of frames breaking any rule and each rule "
                             "of Tab. 3), and the error of D under each tracker.")
     summary.section(title, written,
