@@ -68,7 +68,7 @@ def read_frames(path: str | Path) -> pd.DataFrame:
     frames = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
     for column in TEXT_COLUMNS:
         if column in frames:
-            frames[column] = frames[column].fillna("").astype(str)
+            frames[column] = frames[column].astype(object).fillna("").astype(str)  # an all-empty column reads as float
     return frames
 
 
