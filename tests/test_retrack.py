@@ -72,3 +72,24 @@ def test_bad_run_folders_and_trackers_are_one_line_each(runs, tmp_path, capsys):
     (tmp_path / "copy" / "predictions.csv").write_bytes((rule_dir / "predictions.csv").read_bytes())
     assert main([str(tmp_path / "copy"), "tracker=frame_flow"]) == 2
     assert "config.yaml: not found" in capsys.readouterr().err
+
+
+def test_unreadable_tables_configs_and_options_are_one_line_each_and_a_folder_not_written_loses_nothing(runs, tmp_path,
+                                                                                                       capsys):
+    rule_dir, _ = runs["rule_engine"]
+    broken = tmp_path / "broken"
+    (broken / ".hydra").mkdir(parents=True)
+    (broken / "predictions.csv").write_text("a,b\n1,2\n")
+    assert main([str(broken), "tracker=kalman"]) == 2
+    assert "not a run's per-frame table (no column source" in capsys.readouterr().err
+    (broken / "predictions.csv").write_bytes((rule_dir / "predictions.csv").read_bytes())
+    (broken / ".hydra" / "config.yaml").write_text("x: [\n")
+    assert main([str(broken), "tracker=frame_flow"]) == 2
+    assert "config.yaml: not a readable config" in capsys.readouterr().err
+    assert main([str(rule_dir), "tracker=kalman", "tracker.bogus=1"]) == 2
+    assert "tracker 'kalman': Key 'bogus'" in capsys.readouterr().err
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert main([str(rule_dir), "tracker=kalman", "--out", str(blocker / "out")]) == 2
+    captured = capsys.readouterr()
+    assert f"cannot write {blocker / 'out'}" in captured.err and "@Italy_switch  disp_drmse_mm" in captured.out

@@ -23,7 +23,9 @@ from typing import Iterator
 
 import numpy as np
 import pandas as pd
+import yaml
 from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
 from benchbench.core.camera import FPS
 from benchbench.core.config import build_plugin
@@ -43,12 +45,27 @@ class RetrackError(ValueError):
     """A run folder, or a tracker, that cannot be tracked again; the message names the file or option."""
 
 
+NEEDED_COLUMNS: tuple[str, ...] = ("source", "sequence", "frame", "time_s", "fps", "mm_per_px", *points_columns("raw"))
+"""The columns of a run's per-frame table that tracking it again reads."""
+
+
+def first_line(exc: BaseException) -> str:
+    """An error's message, its first line only."""
+    return (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+
+
 def run_config(run_dir: Path) -> DictConfig:
     """The resolved config a run folder was made with."""
     path = run_dir / ".hydra" / "config.yaml"
     if not path.is_file():
         raise RetrackError(f"{path}: not found (a run folder of python -m benchbench holds it)")
-    return OmegaConf.load(path)
+    try:
+        config = OmegaConf.load(path)
+    except (yaml.YAMLError, OmegaConfBaseException, UnicodeDecodeError) as exc:
+        raise RetrackError(f"{path}: not a readable config ({first_line(exc)})") from None
+    if not isinstance(config, DictConfig) or any(axis not in config for axis in ("dataset", "corruption", "roi", "detector")):
+        raise RetrackError(f"{path}: not a run's config (expected its dataset, corruption, roi and detector)")
+    return config
 
 
 def tracker_from(overrides: list[str]) -> Tracker:
@@ -57,9 +74,12 @@ def tracker_from(overrides: list[str]) -> Tracker:
     options = [o.removeprefix("tracker.") for o in overrides if o.startswith("tracker.")]
     if len(names) != 1 or len(names) + len(options) != len(overrides):
         raise RetrackError(f"expected one tracker=NAME and its tracker.OPTION=VALUE overrides, got {' '.join(overrides)}")
-    config = OmegaConf.to_container(OmegaConf.from_dotlist(options))
-    assert isinstance(config, dict)
-    return build_plugin("tracker", {**config, "name": names[0]})
+    try:
+        config = OmegaConf.to_container(OmegaConf.from_dotlist(options))
+        assert isinstance(config, dict)
+        return build_plugin("tracker", {**config, "name": names[0]})
+    except OmegaConfBaseException as exc:  # an option the tracker has not, or a value of the wrong type
+        raise RetrackError(f"tracker {names[0]!r}: {first_line(exc)}") from None
 
 
 def crops(cfg: DictConfig) -> Iterator[tuple[str, int, np.ndarray]]:
@@ -78,7 +98,13 @@ def retrack(run_dir: Path, tracker: Tracker) -> pd.DataFrame:
     table = run_dir / "predictions.csv"
     if not table.is_file():
         raise RetrackError(f"{table}: not found (the run wrote no per-frame table)")
-    frames = read_frames(table)
+    try:
+        frames = read_frames(table)
+    except (ValueError, UnicodeDecodeError) as exc:  # pandas' parser errors are ValueErrors
+        raise RetrackError(f"{table}: not a per-frame table ({first_line(exc)})") from None
+    missing = [c for c in NEEDED_COLUMNS if c not in frames.columns]
+    if missing:
+        raise RetrackError(f"{table}: not a run's per-frame table (no column {', '.join(missing)})")
     images = crops(run_config(run_dir)) if tracker.wants_frames else None
     raw = frame_points(frames, "raw")
     sequence = text_column(frames, "sequence")
@@ -121,15 +147,19 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     metrics = frame_metrics(frames)
     out = args.out or args.run_dir / f"retrack_{tracker.config.name}"
-    out.mkdir(parents=True, exist_ok=True)
-    frames.to_csv(out / "predictions.csv", index=False)
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=1, sort_keys=True) + "\n")
     shown = [f"  {name}  {metrics[name]:.4g}" for name in ("disp_drmse_mm", "disp_drmse_mm.raw", "disp_gain",
                                                           "disp_gain.ci", "bin_0_1.mean3") if name in metrics]
-    print("\n".join([f"tracker {tracker.config.name} on the detections of {args.run_dir}", *shown,
-                     *sequence_lines(metrics), f"  wrote {out / 'predictions.csv'}, {out / 'metrics.json'}"]))
+    # printed before anything is written, so that a folder that cannot be written loses nothing
+    print("\n".join([f"tracker {tracker.config.name} on the detections of {args.run_dir}", *shown, *sequence_lines(metrics)]))
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        frames.to_csv(out / "predictions.csv", index=False)
+        (out / "metrics.json").write_text(json.dumps(metrics, indent=1, sort_keys=True) + "\n")
+    except OSError as exc:
+        print(f"{PROGRAM}: cannot write {out}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
+    print(f"  wrote {out / 'predictions.csv'}, {out / 'metrics.json'}")
     return 0
-
 
 if __name__ == "__main__":
     sys.exit(main())
