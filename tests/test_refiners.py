@@ -202,5 +202,11 @@ def test_the_refiner_moves_only_the_points_it_is_given_and_rejects_unknown_ones(
     np.testing.assert_array_equal(rails[:, [0, 2]], points[:, [0, 2]])
     np.testing.assert_allclose(rails[:, 1], every[:, 1], atol=1e-5)
     assert np.abs(every - points).max() > 0.1
+    # the exported graph refines only those points too, and only theirs are counted
+    one = build_plugin("refiner", {"name": "patch", "points": ["P_r1"], "runtime": "onnxruntime"})
+    np.testing.assert_allclose(one.refine(images, points), rails, atol=1e-4)
+    all_three = build_plugin("refiner", {"name": "patch", "points": ["P_w", "P_r1", "P_r2"]})
+    assert all_three.complexity()["macs"] == pytest.approx(3 * one.complexity()["macs"])
+    assert one.complexity()["params"] == all_three.complexity()["params"]
     with pytest.raises(Exception, match=r"refiner.points=\['P_x'\]: expected a non-empty list of P_w, P_r1, P_r2"):
         build_plugin("refiner", {"name": "patch", "points": ["P_x"]})

@@ -45,8 +45,12 @@ def patch_grid(points: torch.Tensor, patch: int, height: int, width: int, step: 
     return torch.stack(((2 * gx + 1) / width - 1, (2 * gy + 1) / height - 1), dim=-1)
 
 
+ALL_POINTS: tuple[int, ...] = tuple(range(len(POINT_NAMES)))
+"""Indices of P_w, P_r1, P_r2: every point refined."""
+
+
 class PatchOffsets(nn.Module):
-    """forward(patches (N·3)×3×P×P, points in the order P_w, P_r1, P_r2 per crop) -> (N·3)×2 offsets (dx, dy) in px."""
+    """forward(patches (N·K)×C×P×P of K kinds of point per crop) -> (N·K)×2 offsets (dx, dy) in px."""
 
     def __init__(self, patch: int, width: int, hidden: int, channels: int = 3) -> None:
         super().__init__()
@@ -67,10 +71,11 @@ class PatchOffsets(nn.Module):
         nn.init.zeros_(self.head[-1].weight)
         nn.init.zeros_(self.head[-1].bias)
 
-    def forward(self, patches: torch.Tensor) -> torch.Tensor:
-        """Offsets of the points the patches are centred on."""
-        kinds = torch.arange(len(POINT_NAMES), device=patches.device).repeat(patches.shape[0] // len(POINT_NAMES))
-        features = self.stem(patches) + self.point_embedding(kinds)[:, :, None, None]
+    def forward(self, patches: torch.Tensor, kinds: tuple[int, ...] = ALL_POINTS) -> torch.Tensor:
+        """Offsets of the points the patches are centred on: per crop one patch of each point in `kinds` (indices into
+        P_w, P_r1, P_r2), in that order."""
+        index = torch.tensor(kinds, device=patches.device).repeat(patches.shape[0] // len(kinds))
+        features = self.stem(patches) + self.point_embedding(index)[:, :, None, None]
         return self.head(self.trunk(features))
 
 
@@ -85,6 +90,12 @@ class PatchRefinerNet(nn.Module):
         self.context = context
         self.channels = 6 if context else 3
         self.offsets = PatchOffsets(patch, width, hidden, self.channels)
+        self.moved: tuple[int, ...] = ALL_POINTS
+        """The points forward refines (indices into P_w, P_r1, P_r2); the others pass through, and cost nothing."""
+
+    def extra_repr(self) -> str:
+        # in the repr, so that an export's cache key (deploy.export.network_hash) tells the points it refines
+        return f"moved={self.moved}"
 
     def sample(self, x: torch.Tensor, points: torch.Tensor, step: float) -> torch.Tensor:
         """The (N·K, 3, patch, patch) patches of samples `step` px apart centred on the points."""
@@ -106,6 +117,11 @@ class PatchRefinerNet(nn.Module):
         return torch.cat([full, self.sample(smoothed, points, float(step))], dim=1)
 
     def forward(self, x: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
-        """Refined points (N, 3, 2) px: each coarse point plus the offset read off its patch."""
+        """Refined points (N, 3, 2) px: each moved coarse point plus the offset read off its patch, the others as given."""
         points = points.to(x.dtype)
-        return points + self.offsets(self.patches(x, points)).reshape(points.shape)
+        moved = list(self.moved)
+        chosen = points[:, moved]
+        refined = chosen + self.offsets(self.patches(x, chosen), self.moved).reshape(chosen.shape)
+        if self.moved == ALL_POINTS:
+            return refined
+        return torch.stack([refined[:, moved.index(k)] if k in moved else points[:, k] for k in ALL_POINTS], dim=1)

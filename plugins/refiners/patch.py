@@ -77,6 +77,8 @@ class PatchRefiner(Refiner):
         # the crops are normalised as the detectors' (to_input)
         self._card = weights_card(path, load_into(self.net, path, (3, self.net.patch, self.net.patch)), (MEAN, STD))
         self.net.eval()
+        # only the points it moves are refined: the others' patches would cost a third of the work for nothing
+        self.net.moved = tuple(k for k, name in enumerate(POINT_NAMES) if name in config.points)
         self.forward = self.onnx_forward() if config.runtime == "onnxruntime" else self.torch_forward
 
     def resolve_weights(self) -> Path:
@@ -104,8 +106,7 @@ class PatchRefiner(Refiner):
         out = [self.forward(images[start : start + size], centres[start : start + size])
                for start in range(0, len(points), size)]
         refined = np.concatenate(out) if out else np.zeros((0, 3, 2), np.float32)
-        moved = np.array([name in self.config.points for name in POINT_NAMES])[None, :, None]
-        return np.where(missing, np.nan, np.where(moved, refined, points)).astype(np.float32)
+        return np.where(missing, np.nan, refined).astype(np.float32)
 
     def torch_forward(self, images: np.ndarray, centres: np.ndarray) -> np.ndarray:
         """Refined points of uint8 crops N×H×W×3 and centres N×3×2 on PyTorch."""
@@ -147,7 +148,9 @@ class PatchRefiner(Refiner):
         return CalibrationData(key=key, load=load)
 
     def complexity(self) -> dict[str, float]:
-        """params, and macs / flops for the three patches of one crop (the bilinear patch sampling not counted)."""
-        patch = self.net.patch
-        per_patch = count_complexity(self.net.offsets, (3, self.net.channels, patch, patch))
-        return {"params": per_patch["params"], "macs": 3 * per_patch["macs"], "flops": 3 * per_patch["flops"]}
+        """params, and macs / flops for the patches of one crop, one per point it moves (the bilinear patch sampling
+        not counted)."""
+        patch, patches = self.net.patch, len(self.net.moved)
+        # counted on one patch of each kind of point (per image: per patch)
+        per_patch = count_complexity(self.net.offsets, (len(POINT_NAMES), self.net.channels, patch, patch))
+        return {"params": per_patch["params"], "macs": patches * per_patch["macs"], "flops": patches * per_patch["flops"]}
