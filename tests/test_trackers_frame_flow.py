@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -12,7 +14,11 @@ from benchbench.core.frames import points_to_columns
 from benchbench.metrics.sequence import sequence_metrics
 from benchbench_plugins.trackers.frame_flow import UNREGISTERED
 from benchbench_plugins.trackers.registration import Band, band_shift, prepared
+from benchbench.data.labelme import write_image
+from benchbench.data.sequence_layout import FRAMES_DIR, GT, META
+from benchbench.data.video import VideoWriter
 from support.drawn_rois import draw_roi
+from support.inprocess import run_once
 
 MM = 0.78
 DRAWN_BANDS = {"wheel_band_px": [-42, 22, -80, -12]}
@@ -90,3 +96,32 @@ def test_a_frame_it_cannot_register_keeps_the_rule_engines_verdict():
     assert abs(table.loc[20, "pred_P_w_x"] - truth[20, 0, 0]) < 1.0  # held, not moved to the outlier
     assert (table.loc[:19, "verdict"] == "accepted").all()
     assert UNREGISTERED not in ";".join(table.loc[:19, "fired_rules"])
+
+
+def test_frame_flow_runs_on_labelled_sequences_and_on_a_video(tmp_path) -> None:
+    images, truth = drawn_sequence(12, seed=5)
+    folder = tmp_path / "data" / "drawn"
+    (folder / FRAMES_DIR).mkdir(parents=True)
+    for k, image in enumerate(images):
+        write_image(folder / FRAMES_DIR / f"{k:06d}.png", image)
+    rows = [f"{k},{k / 30!r}," + ",".join(f"{v:.3f}" for v in truth[k].reshape(6)) for k in range(len(images))]
+    (folder / GT).write_text("frame,time_s,x_w,y_w,x_r1,y_r1,x_r2,y_r2\n" + "\n".join(rows) + "\n")
+    (folder / META).write_text(json.dumps({"fps": 30.0, "mm_per_px": MM}))
+    options = ["refiner=none", "tracker=frame_flow",
+               *(f"tracker.{key}=[{','.join(map(str, value))}]" for key, value in DRAWN_BANDS.items())]
+    record = run_once(tmp_path / "labelled", "dataset=labelled_sequences", f"dataset.root={tmp_path / 'data'}",
+                      "detector=template_line", *options)
+    assert record.status == "ok", record.error
+    assert record.metrics["n_frames@drawn"] == 12 and np.isfinite(record.metrics["disp_drmse_mm"])
+    frames = pd.read_csv(tmp_path / "labelled" / record.artifacts["predictions"])
+    registered = ~frames["fired_rules"].fillna("").str.contains(UNREGISTERED)
+    assert registered[1:].mean() > 0.5  # the frames reached the tracker, and most of them registered
+    writer = VideoWriter(tmp_path / "clip.avi", 30.0, (256, 256))
+    for image in images:
+        writer.write(image)
+    writer.close()
+    # an unlabelled video: a detector that needs no fitting on labels
+    video = run_once(tmp_path / "video", "dataset=video", f"dataset.path={tmp_path / 'clip.avi'}", "roi=fixed",
+                     "detector=lightpointnet", *options)
+    assert video.status == "ok", video.error
+    assert video.metrics["n_frames"] == 12
