@@ -26,10 +26,9 @@ from benchbench.deploy.deconv import rewrite_transposed_convs
 from benchbench.deploy.export import DEFAULT_OPSET, INPUT_NAME, export_onnx
 from benchbench.deploy.image_input import ImageInput, image_batch
 from benchbench.deploy.quantize import CalibrationConfig, CalibrationData, QuantSettings, calibration_data, quantize_int8
+from benchbench.deploy.sessions import EXECUTION_MODES, OPTIMISATION_LEVELS, session_options
 
 PRECISIONS: tuple[str, ...] = ("fp32", "int8")
-OPTIMISATION_LEVELS: tuple[str, ...] = ("disable", "basic", "extended", "all")
-EXECUTION_MODES: tuple[str, ...] = ("sequential", "parallel")
 
 
 @dataclass
@@ -79,29 +78,6 @@ class OrtPredictor:
 def resolved_threads(threads: int) -> int:
     """The intra-op thread count a session gets: `threads`, or one per core where 0."""
     return threads if threads > 0 else (os.cpu_count() or 1)
-
-
-def session_options(threads: int, mode: str, level: str, spinning: bool) -> Any:
-    """SessionOptions for `threads` intra-op threads, an execution mode and a graph optimisation level."""
-    import onnxruntime as ort
-
-    if mode not in EXECUTION_MODES:
-        raise ValueError(f"onnxruntime execution_mode {mode!r} is not one of {', '.join(EXECUTION_MODES)}")
-    if level not in OPTIMISATION_LEVELS:
-        raise ValueError(f"onnxruntime graph_optimization {level!r} is not one of {', '.join(OPTIMISATION_LEVELS)}")
-    options = ort.SessionOptions()
-    options.intra_op_num_threads = threads
-    options.inter_op_num_threads = 1
-    options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL if mode == "sequential" else ort.ExecutionMode.ORT_PARALLEL
-    options.graph_optimization_level = {
-        "disable": ort.GraphOptimizationLevel.ORT_DISABLE_ALL,
-        "basic": ort.GraphOptimizationLevel.ORT_ENABLE_BASIC,
-        "extended": ort.GraphOptimizationLevel.ORT_ENABLE_EXTENDED,
-        "all": ort.GraphOptimizationLevel.ORT_ENABLE_ALL,
-    }[level]
-    # idle worker threads spinning for work steal the cores from the rest of the pipeline
-    options.add_session_config_entry("session.intra_op.allow_spinning", "1" if spinning else "0")
-    return options
 
 
 def create_session(model: Path, options: Any, providers: Sequence[Any]) -> Any:

@@ -16,7 +16,8 @@ from typing import Any
 from benchbench.core.contracts import Backend, BackendUnavailable, LearnedDetector, PluginConfig, Predictor
 from benchbench.core.paths import cache_dir
 from benchbench.deploy.export import DEFAULT_OPSET, export_onnx
-from benchbench_plugins.backends.onnxruntime import Int8Config, OrtPredictor, create_session, int8_model, session_options
+from benchbench.deploy.sessions import session_options
+from benchbench_plugins.backends.onnxruntime import Int8Config, OrtPredictor, create_session, int8_model
 
 PRECISIONS: tuple[str, ...] = ("fp16", "int8")
 PROVIDER = "TensorrtExecutionProvider"

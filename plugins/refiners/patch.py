@@ -18,6 +18,7 @@ from benchbench.core.ranges import at_least, found, one_of
 from benchbench.deploy.export import INPUT_NAME, export_onnx
 from benchbench.deploy.image_input import ImageInput
 from benchbench.deploy.quantize import CalibrationConfig, CalibrationData, QuantSettings, quantize_int8, spread
+from benchbench.deploy.sessions import session_options
 from benchbench.nn.checkpoints import checkpoint_meta, load_into, read_checkpoint
 from benchbench.nn.complexity import count_complexity
 from benchbench.nn.detector import MEAN, STD, to_input
@@ -122,11 +123,8 @@ class PatchRefiner(Refiner):
         model = export_onnx(graph, (CROP_SIZE, CROP_SIZE), extra_inputs={POINTS_INPUT: torch.zeros(1, 3, 2)})
         if self.config.precision == "int8":
             model = quantize_int8(model, INT8, self.calibration())
-        options = ort.SessionOptions()
-        options.intra_op_num_threads = self.config.threads
-        options.inter_op_num_threads = 1
         # its threads must not spin between calls: the detector's session runs on the same cores in between
-        options.add_session_config_entry("session.intra_op.allow_spinning", "0")
+        options = session_options(self.config.threads, "sequential", "all", spinning=False)
         session = ort.InferenceSession(str(model), options, providers=["CPUExecutionProvider"])
         return lambda x, centres: session.run(None, {INPUT_NAME: x, POINTS_INPUT: centres})[0]
 
