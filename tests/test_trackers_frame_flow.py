@@ -13,7 +13,7 @@ from benchbench.core.contracts import Calibration
 from benchbench.core.frames import points_to_columns
 from benchbench.metrics.sequence import sequence_metrics
 from benchbench_plugins.trackers.frame_flow import UNREGISTERED
-from benchbench_plugins.trackers.registration import Band, band_shift, prepared
+from benchbench_plugins.trackers.registration import Band, StructureKey, band_shift, prepared
 from benchbench.data.labelme import write_image
 from benchbench.data.sequence_layout import FRAMES_DIR, GT, META
 from benchbench.data.video import VideoWriter
@@ -66,6 +66,35 @@ def test_band_shift_recovers_sub_pixel_shifts_of_drawn_outlines():
         found = band_shift(before, prepared(moved, 1.0), rail, 4)
         assert found.dx == pytest.approx(shift, abs=0.1)
         assert found.score > 0.9
+
+
+def test_a_median_key_recovers_sub_pixel_shifts_of_the_rail_while_the_background_runs_past():
+    rng = np.random.default_rng(4)
+    first, points = draw_roi(80.0, 8.0, 0.0, rng)
+    rail = Band.clipped(points[1, 0] - 12, points[2, 0] + 12, points[1, 1] - 4, points[1, 1] + 10, first.shape)
+    key = StructureKey(frames=3, mask_share=0.6, search=4)
+    top = points[1, 1] - 4
+    # three frames in place, each over another background, make the key
+    assert not key.ready and key.add(prepared(first, 1.0), rail, top)
+    for _ in range(2):
+        assert key.add(prepared(draw_roi(80.0, 8.0, 0.0, rng)[0], 1.0), rail, top)
+    assert key.ready
+    for shift in (0.3, 0.8, 1.6, 2.7):
+        found = key.match(prepared(draw_roi(80.0 + shift, 8.0, 0.0, rng)[0], 1.0), top)
+        assert found.dx == pytest.approx(shift, abs=0.3) and found.score > 0.8
+        key.dx = found.dx  # the search follows the rail, as the tracker does
+
+
+def test_frame_flow_with_a_median_rail_key_follows_the_motion_too():
+    images, truth = drawn_sequence(90, seed=1)
+    detection = truth + np.random.default_rng(2).normal(0.0, 1.5, truth.shape)
+    plain = sequence_metrics(frames_table(images, truth, detection, build_plugin("tracker", {"name": "none"})))
+    tracker = build_plugin("tracker", {"name": "frame_flow", **DRAWN_BANDS, "rail_key_frames": 3})
+    median = sequence_metrics(frames_table(images, truth, detection, tracker))
+    assert median["disp_drmse_mm"] < 0.35 * plain["disp_drmse_mm"]
+    assert median["disp_gain"] == pytest.approx(1.0, abs=0.1)
+    with pytest.raises(Exception, match="rail_key_frames=0: expected an integer >= 1"):
+        build_plugin("tracker", {"name": "frame_flow", "rail_key_frames": 0})
 
 
 def test_frames_are_passed_only_to_trackers_that_want_them():

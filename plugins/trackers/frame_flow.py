@@ -28,7 +28,7 @@ from benchbench.core.contracts import Calibration, PluginConfig, Tracker, TrackS
 from benchbench.core.plausibility import PlausibilityConfig, RuleCheck, RuleEngine
 from benchbench.core.problems import ConfigProblem
 from benchbench.core.ranges import at_least, between, found, positive
-from benchbench_plugins.trackers.registration import Band, band_shift, prepared
+from benchbench_plugins.trackers.registration import Band, StructureKey, band_shift, prepared
 
 UNREGISTERED = "unregistered"
 """Fired-rule mark of a frame whose wheel or rail band could not be registered."""
@@ -73,6 +73,17 @@ class FrameFlowTracker(Tracker):
         """Columns beyond P_r1 and P_r2 in the rail head's band."""
         rail_rows_px: tuple[int, int] = (-3, 3)
         """The rail head's band's top and bottom relative to the rail points' row."""
+        rail_key_frames: int = 1
+        """Frames whose per-pixel median is the rail head's key (1: one frame, matched in x on all its pixels). With
+        several, what runs past behind the rail drops out of the key; it is matched on its strongest gradients
+        (`rail_key_mask`) over ±1 row too, registers from `rail_min_score`, and is kept through `rail_key_patience`
+        frames that do not match; while a key is made, the rail counts as unregistered."""
+        rail_key_mask: float = 0.6
+        """Share of a median key's pixels, those of the weakest gradient, left out of the match."""
+        rail_min_score: float = 0.5
+        """Lowest correlation at which a median key registers."""
+        rail_key_patience: int = 8
+        """Frames in a row a median key may fail to match before a new one is made."""
 
         def check(self) -> list[ConfigProblem]:
             """The gates' ranges (PlausibilityConfig), positive noises, a correlation floor in [−1, 1], a search of ≥ 1 px."""
@@ -84,6 +95,10 @@ class FrameFlowTracker(Tracker):
                 between("min_score", self.min_score, -1, 1),
                 at_least("search_px", self.search_px, 1, integer=True),
                 at_least("blur_sigma_px", self.blur_sigma_px, 0),
+                at_least("rail_key_frames", self.rail_key_frames, 1, integer=True),
+                between("rail_key_mask", self.rail_key_mask, 0, 0.95),
+                between("rail_min_score", self.rail_min_score, -1, 1),
+                at_least("rail_key_patience", self.rail_key_patience, 0, integer=True),
             )]
 
     def __init__(self, config: Config) -> None:
@@ -98,6 +113,7 @@ class FrameFlowTracker(Tracker):
         self.x: np.ndarray | None = None
         self.variance = np.zeros(3)
         self.keys: list[KeyedBand | None] = [None, None]
+        self.rail_key = self.new_rail_key()
         self.previous_image: np.ndarray | None = None
 
     def update(self, points: np.ndarray, t: float, frame: np.ndarray | None = None) -> TrackStep:
@@ -111,6 +127,8 @@ class FrameFlowTracker(Tracker):
                 self.x = detection[:, 0].copy()
                 self.variance[:] = self.detector_var
                 self.keys = [self.keyed(image, k) for k in range(2)]
+                if self.rail_key is not None and image is not None:
+                    self.rail_key.add(image, self.band(image, 1), self.rail_top())
             self.previous_image = image
             return TrackStep(points=out.astype(np.float32), verdict=check.verdict, fired_rules=check.fired)
         wheel, rail = (self.shift(image, k) for k in range(2))
@@ -147,12 +165,43 @@ class FrameFlowTracker(Tracker):
         low, high = sorted(self.x[1:])
         return Band.clipped(low - margin, high + margin, y + top, y + bottom, image.shape)
 
+    def new_rail_key(self) -> StructureKey | None:
+        """An empty median key for the rail head, where the config asks for one (rail_key_frames > 1)."""
+        config = self.config
+        return StructureKey(config.rail_key_frames, config.rail_key_mask, config.search_px) if config.rail_key_frames > 1 else None
+
+    def rail_shift(self, image: np.ndarray) -> float:
+        """The rail head's x-shift since the previous frame by its median key; NaN while the key is made or where it
+        does not match (a key that fails rail_key_patience frames in a row is begun again)."""
+        key = self.rail_key
+        assert key is not None
+        band = self.band(image, 1)
+        if not key.ready:
+            if not key.add(image, band, self.rail_top()):
+                self.rail_key = self.new_rail_key()
+            return float("nan")
+        found = key.match(image, self.rail_top())
+        if found.score >= self.config.rail_min_score and abs(found.dx - round(key.dx)) < key.search - 0.5:
+            step, key.dx, key.fails = found.dx - key.dx, found.dx, 0
+            return step
+        key.fails += 1
+        if key.fails > self.config.rail_key_patience:
+            self.rail_key = self.new_rail_key()
+        return float("nan")
+
+    def rail_top(self) -> float:
+        """The rail band's top row about the rail points' current row, unrounded."""
+        y = self.engine.previous[1][1] if self.engine.previous is not None else 0.0
+        return y + self.config.rail_rows_px[0]
+
     def keyed(self, image: np.ndarray | None, which: int) -> KeyedBand | None:
         """A new key for a band at this frame (None without a frame)."""
         return None if image is None else KeyedBand(image, self.band(image, which))
 
     def shift(self, image: np.ndarray | None, which: int) -> float:
         """The band's x-shift since the previous frame, NaN where it cannot be registered; re-keys a band that lost its key."""
+        if which == 1 and self.rail_key is not None:
+            return float("nan") if image is None else self.rail_shift(image)
         key = self.keys[which]
         if image is None or key is None:
             self.keys[which] = self.keyed(image, which)

@@ -9,7 +9,7 @@ a shift along them), and the background that runs past moves in y.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -80,3 +80,62 @@ def band_shift(reference: np.ndarray, current: np.ndarray, band: Band, search: i
     scores = cv2.matchTemplate(current[rows, left:right], template, cv2.TM_CCOEFF_NORMED)[0]
     position, score = subpixel_peak(scores)
     return Shift(dx=position - search, score=score)
+
+
+@dataclass
+class StructureKey:
+    """A band's key made of several frames: the per-pixel median of their prepared bands, in which what runs past
+    behind the band drops out, matched on its strongest gradients only."""
+
+    frames: int
+    """Frames whose median is the key."""
+    mask_share: float
+    """Share of the key's pixels, those of the weakest gradient, left out of the match."""
+    search: int
+    """Largest x-shift searched from the key's place, px."""
+    band: Band | None = None
+    top: float = 0.0
+    """The band's top row when the key was begun, unrounded."""
+    patches: list[np.ndarray] = field(default_factory=list)
+    template: np.ndarray | None = None
+    mask: np.ndarray | None = None
+    dx: float = 0.0
+    """Displacement in x since the key, as last measured."""
+    fails: int = 0
+    """Frames in a row that did not match."""
+
+    @property
+    def ready(self) -> bool:
+        """Whether the key is made (its frames collected)."""
+        return self.template is not None
+
+    def add(self, image: np.ndarray, band: Band, top: float) -> bool:
+        """Collect one frame's band (the first fixes the band); False where the band does not fit the image."""
+        if self.band is None:
+            self.band, self.top = band, top
+        b = self.band
+        inner = image[b.top : b.bottom, b.left + self.search : b.right - self.search]
+        if b.left < 0 or b.right > image.shape[1] or inner.shape[0] < 2 or inner.shape[1] < 4 or float(inner.std()) < 1e-3:
+            return False
+        self.patches.append(inner.astype(np.float32))
+        if len(self.patches) >= self.frames:
+            template = np.median(np.stack(self.patches), axis=0).astype(np.float32)
+            strength = np.abs(template)
+            self.mask = (strength >= np.quantile(strength, self.mask_share)).astype(np.float32)
+            self.template, self.patches = template, []
+        return True
+
+    def match(self, image: np.ndarray, top: float) -> Shift:
+        """The x-displacement since the key of its band in a prepared image whose band's top row is now `top`, searched
+        ±`search` px about the last displacement and ±1 row; NO_SHIFT where the region leaves the image."""
+        assert self.band is not None and self.template is not None and self.mask is not None
+        b = self.band
+        ox, oy = int(round(self.dx)), int(round(top - self.top))
+        rows = slice(b.top + oy - 1, b.bottom + oy + 1)
+        left, right = b.left + ox, b.right + ox
+        if rows.start < 0 or rows.stop > image.shape[0] or left < 0 or right > image.shape[1]:
+            return NO_SHIFT
+        scores = cv2.matchTemplate(image[rows, left:right], self.template, cv2.TM_CCORR_NORMED, mask=self.mask)
+        row = int(np.argmax(scores.max(axis=1)))
+        position, score = subpixel_peak(scores[row])
+        return Shift(dx=ox + position - self.search, score=score)
