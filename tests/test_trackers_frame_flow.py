@@ -97,6 +97,21 @@ def test_frame_flow_with_a_median_rail_key_follows_the_motion_too():
         build_plugin("tracker", {"name": "frame_flow", "rail_key_frames": 0})
 
 
+def test_a_wheel_band_that_jumps_between_frames_is_not_taken_for_the_wheels_motion():
+    images, truth = drawn_sequence(40, seed=6)
+    x, y = np.round(truth[0, 0]).astype(int)
+    for i in range(20, 25):
+        # what covers the flange's band on these frames moves 3 px at once, as weeds passing over it do
+        band = images[i][y - 80 : y - 12, x - 42 : x + 22]
+        images[i][y - 80 : y - 12, x - 42 : x + 22] = np.roll(band, 3, axis=1)
+    capped = frames_table(images, truth, truth, build_plugin("tracker", {"name": "frame_flow", **DRAWN_BANDS}))
+    free = frames_table(images, truth, truth, build_plugin("tracker", {"name": "frame_flow", **DRAWN_BANDS,
+                                                                       "wheel_max_step_px": 10.0}))
+    assert abs(free.loc[22, "pred_P_w_x"] - truth[22, 0, 0]) > 2.0  # followed the false jump
+    assert UNREGISTERED in capped.loc[20, "fired_rules"]
+    assert (np.abs(capped["pred_P_w_x"] - truth[:, 0, 0]) < 0.5).all()
+
+
 def test_frames_are_passed_only_to_trackers_that_want_them():
     assert build_plugin("tracker", {"name": "frame_flow"}).wants_frames
     assert not any(build_plugin("tracker", {"name": name}).wants_frames for name in ("none", "rule_engine", "kalman"))

@@ -65,6 +65,11 @@ class FrameFlowTracker(Tracker):
         a band through, whose false shifts add up from key to key."""
         search_px: int = 4
         """Largest x-shift searched from the key frame, px."""
+        wheel_max_step_px: float = 0.5
+        """Largest x-shift of the wheel's band from one frame to the next that counts as the wheel's motion; a larger one
+        is not used (the band unregistered). The wheel rides in the camera's bogie and moves little between frames (at
+        most 0.35 px on the six synthetic sequences), so such a step is something else matched as if it moved: weeds
+        passing over the band, whose false shifts would otherwise add up."""
         blur_sigma_px: float = 1.0
         """Gaussian smoothing before the x-gradient, px."""
         wheel_band_px: tuple[int, int, int, int] = (-42, 22, -80, -4)
@@ -94,6 +99,7 @@ class FrameFlowTracker(Tracker):
                 at_least("corrected_noise_factor", self.corrected_noise_factor, 1),
                 between("min_score", self.min_score, -1, 1),
                 at_least("search_px", self.search_px, 1, integer=True),
+                positive("wheel_max_step_px", self.wheel_max_step_px),
                 at_least("blur_sigma_px", self.blur_sigma_px, 0),
                 at_least("rail_key_frames", self.rail_key_frames, 1, integer=True),
                 between("rail_key_mask", self.rail_key_mask, 0, 0.95),
@@ -132,6 +138,8 @@ class FrameFlowTracker(Tracker):
             self.previous_image = image
             return TrackStep(points=out.astype(np.float32), verdict=check.verdict, fired_rules=check.fired)
         wheel, rail = (self.shift(image, k) for k in range(2))
+        if abs(wheel) > self.config.wheel_max_step_px:
+            wheel = float("nan")
         motion = np.array([wheel, rail, rail])
         lost = ~np.isfinite(motion)
         registered = not lost.any()
