@@ -85,12 +85,16 @@ def plot_trajectory(
     return written
 
 
-def sequence_rows(frames: pd.DataFrame, name: str, frame_range: tuple[int, int] | None) -> pd.DataFrame:
-    """One sequence's rows in frame order, cut to the frame range if given."""
-    rows = frames[text_column(frames, "sequence") == name].sort_values("frame", kind="stable")
-    if frame_range is not None:
-        rows = rows[(rows["frame"] >= frame_range[0]) & (rows["frame"] <= frame_range[1])]
-    return rows
+def sequence_rows(frames: pd.DataFrame, name: str) -> pd.DataFrame:
+    """One sequence's rows in frame order."""
+    return frames[text_column(frames, "sequence") == name].sort_values("frame", kind="stable")
+
+
+def in_range(rows: pd.DataFrame, frame_range: tuple[int, int] | None) -> np.ndarray:
+    """(N,) bool: the rows whose frame lies in the range (inclusive), every row without one."""
+    if frame_range is None:
+        return np.ones(len(rows), dtype=bool)
+    return ((rows["frame"] >= frame_range[0]) & (rows["frame"] <= frame_range[1])).to_numpy()
 
 
 def delta_view(d: pd.Series, truth: pd.Series) -> tuple[np.ndarray, float]:
@@ -106,10 +110,9 @@ def delta_view(d: pd.Series, truth: pd.Series) -> tuple[np.ndarray, float]:
 def draw_sequence(ax: plt.Axes, runs: list[TrackedRun], name: str, frame_range: tuple[int, int] | None,
                   delta: bool = False) -> None:
     """One panel: corner cases shaded, raw D in red, each tracker's D with its verdicts, ground truth dashed."""
-    whole = sequence_rows(runs[0].frames, name, None)
+    whole = sequence_rows(runs[0].frames, name)
     d_whole = displacements(whole)
-    shown = np.ones(len(whole), dtype=bool) if frame_range is None else \
-        ((whole["frame"] >= frame_range[0]) & (whole["frame"] <= frame_range[1])).to_numpy()
+    shown = in_range(whole, frame_range)
     rows, d = whole[shown], d_whole[shown]
     frame = rows["frame"].to_numpy()
     for start, end, label in corner_intervals(frame, text_column(rows, "corner_case")):
@@ -129,11 +132,10 @@ def draw_sequence(ax: plt.Axes, runs: list[TrackedRun], name: str, frame_range: 
     raw, raw_suffix = line(d_whole["D_raw_mm"], truth)
     ax.plot(frame, raw[shown], color=RAW_COLOUR, lw=0.8, label=f"without tracker (raw detection){raw_suffix}")
     for run, colour in zip(runs, TRACK_COLOURS):
-        tracked = sequence_rows(run.frames, name, None)
+        tracked = sequence_rows(run.frames, name)
         d_tracked = displacements(tracked)
         values, suffix = line(d_tracked["D_pred_mm"], d_tracked["D_gt_mm"])
-        keep = np.ones(len(tracked), dtype=bool) if frame_range is None else \
-            ((tracked["frame"] >= frame_range[0]) & (tracked["frame"] <= frame_range[1])).to_numpy()
+        keep = in_range(tracked, frame_range)
         frames_of_run = tracked["frame"].to_numpy()[keep]
         ax.plot(frames_of_run, values[keep], color=colour, lw=1.1, label=f"with {run.label}{suffix}")
         verdicts = text_column(tracked, "verdict")[keep]

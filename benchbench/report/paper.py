@@ -107,6 +107,11 @@ def by_pipeline(table: pd.DataFrame) -> pd.DataFrame:
     return flat.drop(columns=["detector", "refiner"]).set_index(keys)
 
 
+def tracker_order(tracker: str) -> tuple[bool, str]:
+    """Sort key of Tab. 4's trackers: none first (the detector's own points), then by name."""
+    return tracker != "none", tracker
+
+
 TAB4_DELTA: tuple[str, ...] = ("disp_drmse_mm", "disp_bias_mm", "disp_gain", "disp_gain.ci", "disp_jitter_mm")
 """Tab. 4's lead, the system's output: the ΔD error, the bias it leaves out, the gain with its interval, the jitter."""
 
@@ -115,7 +120,7 @@ def paper_tab4_delta(table: pd.DataFrame) -> pd.DataFrame:
     """Tab. 4's lead: ΔD per sequence, detector and tracker (tracker none, the detector's own points, first)."""
     keys = [n for n in table.index.names if n != "tracker"] + ["tracker"]
     flat = table.reset_index()
-    flat = flat.assign(plain=flat["tracker"] != "none").sort_values([*keys[:-1], "plain", "tracker"], kind="stable")
+    flat = flat.assign(order=flat["tracker"].map(tracker_order)).sort_values([*keys[:-1], "order"], kind="stable")
     table = flat.set_index(keys)[[c for c in TAB4_DELTA if c in flat.columns]]
     if "disp_gain.ci" in table.columns:
         interval = table["disp_gain.ci"]
@@ -131,7 +136,7 @@ def paper_tab4(table: pd.DataFrame) -> pd.DataFrame:
     keys = [n for n in table.index.names if n != "tracker"]
     flat = table.reset_index()
     raw = flat.drop_duplicates(keys).set_index(keys)[[c for c in TAB4_RAW if c in flat.columns]]
-    trackers = sorted(flat["tracker"].unique(), key=lambda t: (t != "none", t))
+    trackers = sorted(flat["tracker"].unique(), key=tracker_order)
     tracked = flat.set_index([*keys, "tracker"])[TAB4_TRACKED].unstack("tracker")[trackers]
     tracked.columns = [f"{TAB4_TRACKED}{VARIANT}{t}" for t in trackers]
     return raw.join(tracked)

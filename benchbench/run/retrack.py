@@ -84,7 +84,10 @@ def tracker_from(overrides: list[str]) -> Tracker:
 
 def crops(cfg: DictConfig) -> Iterator[tuple[str, int, np.ndarray]]:
     """(source, frame, RoI crop) of every sample of the run's data, read, corrupted and cropped as the run did."""
-    stages = build_stages(cfg)
+    # nothing is detected here: the refiner and backend are the cheapest (no export, no int8 calibration)
+    reading = cfg.copy()
+    reading.refiner, reading.backend = {"name": "none"}, {"name": "pytorch"}
+    stages = build_stages(reading)
     loop = Loop(roi=stages.roi, detector=stages.detector, tracker=stages.tracker,
                 predict=make_predict(stages.detector, stages.backend))
     world = WorldTime()

@@ -134,7 +134,7 @@ class FrameFlowTracker(Tracker):
                 self.variance[:] = self.detector_var
                 self.keys = [self.keyed(image, k) for k in range(2)]
                 if self.rail_key is not None and image is not None:
-                    self.rail_key.add(image, self.band(image, 1), self.rail_top())
+                    self.grow_rail_key(image)
             self.previous_image = image
             return TrackStep(points=out.astype(np.float32), verdict=check.verdict, fired_rules=check.fired)
         wheel, rail = (self.shift(image, k) for k in range(2))
@@ -161,10 +161,14 @@ class FrameFlowTracker(Tracker):
         verdict = "corrected" if check.rejected else check.verdict
         return TrackStep(points=points.astype(np.float32), verdict=verdict, fired_rules=check.fired)
 
+    def point_row(self, which: int) -> float:
+        """The row of the wheel's (0) or the rail's (1) point in the rule engine's last output."""
+        return self.engine.previous[which][1] if self.engine.previous is not None else 0.0
+
     def band(self, image: np.ndarray, which: int) -> Band:
         """The wheel's (0) or the rail head's (1) band about the current estimate."""
         assert self.x is not None
-        y = self.engine.previous[which][1] if self.engine.previous is not None else 0.0
+        y = self.point_row(which)
         if which == 0:
             left, right, top, bottom = self.config.wheel_band_px
             return Band.clipped(self.x[0] + left, self.x[0] + right, y + top, y + bottom, image.shape)
@@ -183,10 +187,8 @@ class FrameFlowTracker(Tracker):
         does not match (a key that fails rail_key_patience frames in a row is begun again)."""
         key = self.rail_key
         assert key is not None
-        band = self.band(image, 1)
         if not key.ready:
-            if not key.add(image, band, self.rail_top()):
-                self.rail_key = self.new_rail_key()
+            self.grow_rail_key(image)
             return float("nan")
         found = key.match(image, self.rail_top())
         if found.score >= self.config.rail_min_score and abs(found.dx - round(key.dx)) < key.search - 0.5:
@@ -197,10 +199,15 @@ class FrameFlowTracker(Tracker):
             self.rail_key = self.new_rail_key()
         return float("nan")
 
+    def grow_rail_key(self, image: np.ndarray) -> None:
+        """This frame's rail band added to the median key being made; a band that does not fit begins the key again."""
+        assert self.rail_key is not None
+        if not self.rail_key.add(image, self.band(image, 1), self.rail_top()):
+            self.rail_key = self.new_rail_key()
+
     def rail_top(self) -> float:
         """The rail band's top row about the rail points' current row, unrounded."""
-        y = self.engine.previous[1][1] if self.engine.previous is not None else 0.0
-        return y + self.config.rail_rows_px[0]
+        return self.point_row(1) + self.config.rail_rows_px[0]
 
     def keyed(self, image: np.ndarray | None, which: int) -> KeyedBand | None:
         """A new key for a band at this frame (None without a frame)."""
