@@ -7,11 +7,12 @@ normalised coordinates, heatmap cross-entropy against Gaussian targets, or Blaze
 
 from __future__ import annotations
 
+import itertools
 import shlex
 import sys
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, ClassVar, Sequence
+from typing import Any, ClassVar, Iterator, Sequence
 
 import numpy as np
 import torch
@@ -33,6 +34,7 @@ from benchbench.training.overrides import Group, parse_overrides, plugin_group
 from benchbench.training.profiles import PROFILES, TrainProfile
 from benchbench.training.schedule import DecaySchedule, StepDecay
 from benchbench.training.splits import joint_fingerprint, load_split
+from benchbench.training.swing import d_change_error, load_swing, pair_index
 
 PROGRAM = "benchbench.train"
 
@@ -83,6 +85,14 @@ class DetectorTrainConfig(RunOptions):
     heatmap_weight: float = 1.0
     """Integral objectives: weight of the KL term pulling each softmax heatmap towards a Gaussian
     at the true point (0: the plain integral L1 loss)."""
+    swing_shifts: int = 0
+    """Integral objectives: wheel positions per scene of the training split's swing sets, whose pairs
+    a motion term adds to every step (0: no motion term)."""
+    swing_pairs: int = 8
+    """Pairs of swing crops per step."""
+    swing_weight: float = 1.0
+    """Weight of the motion term (L1 of the error of D's change within a pair, normalised like the
+    point loss) beside the objective's loss."""
 
 
 def detector_config(args: Sequence[str]) -> DetectorTrainConfig:
@@ -114,11 +124,15 @@ def train(config: DetectorTrainConfig, command: str = "") -> Path:
         net = net.to(memory_format=torch.channels_last)
     objective = objective_of(name, cls.objective, LossOptions(sigma=config.sigma, heatmap_weight=config.heatmap_weight))
     objective.check(net, name)
+    if config.swing_shifts and cls.objective != "integral":
+        raise SystemExit(f"{PROGRAM}: swing_shifts={config.swing_shifts}: the motion term needs the differentiable "
+                         f"points of an integral objective; detector {name!r} trains by {cls.objective!r}")
     # the resume file is read before the data, so that a refused one fails at once
     payload = read_resume(out, PROGRAM) if config.resume else None
     dataset = asdict(config.dataset)
     train_split = load_split(dataset, config.train_split, profile.train_limit)
     val_split = load_split(dataset, config.val_split, profile.val_limit)
+    swing = load_swing(dataset, config.train_split, config.swing_shifts) if config.swing_shifts else None
     augment = Augmenter.from_config(config.augment) if config.augment.entries else None
     if payload is None and config.init:
         try:
@@ -133,10 +147,16 @@ def train(config: DetectorTrainConfig, command: str = "") -> Path:
     total_epochs = sum(s.epochs for s in objective_stages)
 
     def stage_of(index: int, stage: ObjectiveStage) -> Stage:
-        def loss(batch: tuple[np.ndarray, np.ndarray]) -> torch.Tensor:
-            images, keypoints = batch
+        def loss(batch: tuple[tuple[np.ndarray, np.ndarray], np.random.Generator]) -> torch.Tensor:
+            (images, keypoints), rng = batch
             with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
-                return stage.loss(net, as_batch(images, config.channels_last), torch.from_numpy(keypoints))
+                value = stage.loss(net, as_batch(images, config.channels_last), torch.from_numpy(keypoints))
+                if swing is not None:
+                    index = pair_index(swing, config.swing_pairs, rng)
+                    points = net(as_batch(swing.images[index], config.channels_last)).float()
+                    value = value + config.swing_weight * d_change_error(
+                        points, torch.from_numpy(swing.keypoints[index])) / CROP_SIZE
+                return value
 
         def validate() -> dict[str, float]:
             # in eval mode and fp32, as the detector runs
@@ -150,12 +170,17 @@ def train(config: DetectorTrainConfig, command: str = "") -> Path:
                      best_files=(f"best_{stage.name}.pt", *(["best.pt"] if last else [])),
                      budget_s=profile.max_minutes * 60 * stage.epochs / total_epochs if total_epochs else 0.0)
 
-    data_fingerprint = joint_fingerprint(train_split.fingerprint, val_split.fingerprint)
+    data_fingerprint = joint_fingerprint(train_split.fingerprint, val_split.fingerprint, *([swing.fingerprint] if swing else []))
+
+    def batches(epoch: int, order: list[np.ndarray], first: int) -> Iterator[tuple[tuple[np.ndarray, np.ndarray], np.random.Generator]]:
+        # each step's motion pairs come from (seed, epoch, step), so a resumed run draws the same ones
+        rngs = (np.random.default_rng([config.seed, epoch, number]) for number in itertools.count(first))
+        return zip(epoch_batches(train_split, augment, order, config.seed, epoch, config.workers), rngs)
     decay = StepDecay(profile.lr, profile.gamma, tuple(profile.milestones))
     run = Run(
         program=PROGRAM, label=name, out=out, network=net, plugin=name, data_fingerprint=data_fingerprint,
         samples=len(train_split.images), batch_size=profile.batch_size,
-        batches=lambda epoch, order, first: epoch_batches(train_split, augment, order, config.seed, epoch, config.workers),
+        batches=batches,
         optimizer=lambda params: torch.optim.Adam(params, lr=profile.lr),
         schedule=lambda optimizer, stage, state: DecaySchedule(decay, budgeted=bool(stage.budget_s)),
         meta=lambda epoch, metrics: CheckpointMeta(

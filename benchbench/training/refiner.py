@@ -32,6 +32,7 @@ from benchbench.training.options import RunOptions
 from benchbench.training.overrides import parse_overrides
 from benchbench.training.schedule import DecaySchedule, StepDecay
 from benchbench.training.splits import Split, joint_fingerprint, load_split
+from benchbench.training.swing import SwingSets, d_change_error, load_swing, pair_index
 
 PROGRAM = "benchbench.train refiner"
 
@@ -99,28 +100,6 @@ def network_options(config: RefinerTrainConfig) -> dict[str, int]:
     return {"patch": config.patch, "width": config.width, "hidden": config.hidden, "context": config.context}
 
 
-@dataclass
-class SwingSets:
-    """Crops of swing sets in memory, with the index of the set each belongs to."""
-
-    images: np.ndarray
-    keypoints: np.ndarray
-    sets: np.ndarray
-    fingerprint: str
-
-
-def load_swing(dataset: dict[str, Any], split: str, shifts: int) -> SwingSets:
-    """The swing sets of a split (every scene at `shifts` wheel positions) as arrays."""
-    data = build_plugin("dataset", {**dataset, "split": split, "swing_shifts": shifts})
-    images, points, groups = [], [], []
-    for sample in tqdm(data, total=len(data), desc=f"loading swing sets of {split}", unit="img", leave=False):
-        images.append(sample.image)
-        points.append(sample.keypoints)
-        groups.append(sample.meta.group)
-    _, sets = np.unique(np.asarray(groups), return_inverse=True)
-    return SwingSets(np.stack(images), np.stack(points).astype(np.float32), sets, data.fingerprint())
-
-
 def corrupted_copy(split: Split, corruption: dict[str, Any], seed: int) -> np.ndarray:
     """Every crop of a split corrupted once, each with an rng of its own (photometric corruptions only)."""
     plugin = build_plugin("corruption", corruption)
@@ -144,15 +123,10 @@ def refine(net: PatchRefinerNet, images: np.ndarray, centres: np.ndarray) -> tor
 
 
 def motion_loss(net: PatchRefinerNet, swing: SwingSets, pairs: int, jitter: float, rng: np.random.Generator) -> torch.Tensor:
-    """L1 (px) of the error of D's difference between two crops of one swing set, over `pairs` random pairs."""
-    first = rng.integers(0, len(swing.sets), pairs)
-    second = np.array([rng.choice(np.flatnonzero((swing.sets == swing.sets[i]) & (np.arange(len(swing.sets)) != i)))
-                       for i in first])
-    index = np.concatenate([first, second])
-    truth = torch.from_numpy(swing.keypoints[index])
+    """L1 (px) of the error of D's change between two crops of one swing set, refined from jittered truths, over `pairs` pairs."""
+    index = pair_index(swing, pairs, rng)
     points = refine(net, swing.images[index], jittered(swing.keypoints[index], jitter, rng))
-    d, d_true = points[:, 0, 0] - points[:, 1, 0], truth[:, 0, 0] - truth[:, 1, 0]
-    return ((d[:pairs] - d[pairs:]) - (d_true[:pairs] - d_true[pairs:])).abs().mean()
+    return d_change_error(points, torch.from_numpy(swing.keypoints[index]))
 
 
 def point_loss(points: torch.Tensor, truth: np.ndarray, y_weight: float) -> torch.Tensor:
