@@ -158,9 +158,14 @@ def test_a_cascade_refuses_a_detector_fitted_at_run_time(labelme_root: Path, tmp
         train_on_drawn_edges(labelme_root, tmp_path, "max_steps=1", "cascade=[template_line]")
 
 
-def test_a_context_that_is_no_multiple_of_the_patch_is_one_line_naming_both(labelme_root: Path, tmp_path: Path) -> None:
-    with pytest.raises(SystemExit, match=r"^python -m benchbench.train: context=20: expected 0 or a multiple of patch \(16\)$"):
-        train_on_drawn_edges(labelme_root, tmp_path, "max_steps=1", "context=20")
+@pytest.mark.parametrize(("option", "message"), [
+    ("context=20", r"context=20: expected 0 or a multiple of patch \(16\)"),
+    ("patch=20", r"patch=20: expected a multiple of 8"),
+])
+def test_a_patch_or_context_the_network_cannot_take_is_one_line_naming_it(labelme_root: Path, tmp_path: Path,
+                                                                          option: str, message: str) -> None:
+    with pytest.raises(SystemExit, match=rf"^python -m benchbench.train: {message}$"):
+        train_on_drawn_edges(labelme_root, tmp_path, "max_steps=1", option)
     assert not (tmp_path / "last.pt").exists()
 
 

@@ -55,7 +55,7 @@ class PatchOffsets(nn.Module):
     def __init__(self, patch: int, width: int, hidden: int, channels: int = 3) -> None:
         super().__init__()
         if patch % 8:
-            raise ValueError(f"patch must be a multiple of 8, got {patch}")
+            raise ConfigError([ConfigProblem("patch", patch, "a multiple of 8")])
         self.stem = conv_block(channels, width // 2)
         self.point_embedding = nn.Embedding(len(POINT_NAMES), width // 2)
         # three stride-2 stages: the head sees a (patch/8)² map, which keeps where in the patch an edge lies
