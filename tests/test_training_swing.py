@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 import torch
 
+from benchbench.data.augment import AugmentConfig, AugmentEntry, Augmenter
 from benchbench.nn.checkpoints import checkpoint_meta, read_checkpoint
 from benchbench.training.detector import detector_config, train
-from benchbench.training.swing import SwingSets, d_change_error, load_swing, pair_index
+from benchbench.training.swing import SwingSets, d_change_error, load_swing, pair_crops, pair_index
 
 
 def planted_pairs(seed: int, pairs: int) -> torch.Tensor:
@@ -47,6 +48,23 @@ def test_pairs_are_two_different_crops_of_one_swing_set() -> None:
     assert np.all(sets[first] == sets[second]) and np.all(first != second)
     assert set(first) == set(range(15))
     np.testing.assert_array_equal(index, pair_index(swing, 200, np.random.default_rng(0)))
+
+
+def test_augmented_pair_crops_move_their_truth_with_them() -> None:
+    rng = np.random.default_rng(3)
+    images = rng.integers(0, 255, (4, 32, 32, 3), dtype=np.uint8)
+    points = rng.uniform(4, 28, (4, 3, 2)).astype(np.float32)
+    swing = SwingSets(images, points, np.array([0, 0, 1, 1]), "f")
+    index = np.array([0, 2, 1, 3])
+    plain_images, plain_points = pair_crops(swing, index, None, rng)
+    np.testing.assert_array_equal(plain_images, images[index])
+    flip = Augmenter.from_config(AugmentConfig([AugmentEntry("hflip", p=1.0, severity=[1])]))
+    flipped_images, flipped_points = pair_crops(swing, index, flip, rng)
+    np.testing.assert_array_equal(flipped_images, images[index][:, :, ::-1])
+    # mirrored: y unchanged, x mirrored about the crop's centre line, so D's change keeps its size
+    np.testing.assert_allclose(flipped_points[..., 1], points[index][..., 1])
+    np.testing.assert_allclose(flipped_points[..., 0] + points[index][..., 0], np.full((4, 3), flipped_points[0, 0, 0] + points[0, 0, 0]))
+    np.testing.assert_array_equal(plain_points, points[index])
 
 
 def test_detector_training_adds_the_motion_term_of_the_training_splits_swing_sets(tmp_path: Path) -> None:

@@ -34,7 +34,7 @@ from benchbench.training.overrides import Group, parse_overrides, plugin_group
 from benchbench.training.profiles import PROFILES, TrainProfile
 from benchbench.training.schedule import DecaySchedule, StepDecay
 from benchbench.training.splits import joint_fingerprint, load_split
-from benchbench.training.swing import d_change_error, load_swing, pair_index
+from benchbench.training.swing import d_change_error, load_swing, pair_crops, pair_index
 
 PROGRAM = "benchbench.train"
 
@@ -93,6 +93,8 @@ class DetectorTrainConfig(RunOptions):
     swing_weight: float = 1.0
     """Weight of the motion term (L1 of the error of D's change within a pair, normalised like the
     point loss) beside the objective's loss."""
+    swing_augment: bool = True
+    """Augment each swing crop of the motion term as the training batches are (`augment`), its truth moved with it."""
 
 
 def detector_config(args: Sequence[str]) -> DetectorTrainConfig:
@@ -152,10 +154,10 @@ def train(config: DetectorTrainConfig, command: str = "") -> Path:
             with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
                 value = stage.loss(net, as_batch(images, config.channels_last), torch.from_numpy(keypoints))
                 if swing is not None:
-                    index = pair_index(swing, config.swing_pairs, rng)
-                    points = net(as_batch(swing.images[index], config.channels_last)).float()
-                    value = value + config.swing_weight * d_change_error(
-                        points, torch.from_numpy(swing.keypoints[index])) / CROP_SIZE
+                    images, truth = pair_crops(swing, pair_index(swing, config.swing_pairs, rng),
+                                               augment if config.swing_augment else None, rng)
+                    points = net(as_batch(images, config.channels_last)).float()
+                    value = value + config.swing_weight * d_change_error(points, torch.from_numpy(truth)) / CROP_SIZE
                 return value
 
         def validate() -> dict[str, float]:

@@ -16,6 +16,7 @@ import torch
 from tqdm import tqdm
 
 from benchbench.core.config import build_plugin
+from benchbench.data.augment import Augmenter
 
 
 @dataclass
@@ -46,6 +47,16 @@ def pair_index(swing: SwingSets, pairs: int, rng: np.random.Generator) -> np.nda
     second = np.array([rng.choice(np.flatnonzero((swing.sets == swing.sets[i]) & (np.arange(len(swing.sets)) != i)))
                        for i in first])
     return np.concatenate([first, second])
+
+
+def pair_crops(swing: SwingSets, index: np.ndarray, augmenter: Augmenter | None,
+               rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """The crops and points of `index`, each augmented on its own where an augmenter is given (its truth moved with it)."""
+    images, keypoints = swing.images[index], swing.keypoints[index]
+    if augmenter is None:
+        return images, keypoints
+    pairs = [augmenter.apply(image, points, rng) for image, points in zip(images, keypoints)]
+    return np.stack([p[0] for p in pairs]), np.stack([p[1] for p in pairs]).astype(np.float32)
 
 
 def d_change_error(points: torch.Tensor, truth: torch.Tensor) -> torch.Tensor:
