@@ -126,7 +126,7 @@ def train(config: DetectorTrainConfig, command: str = "") -> Path:
         net = net.to(memory_format=torch.channels_last)
     objective = objective_of(name, cls.objective, LossOptions(sigma=config.sigma, heatmap_weight=config.heatmap_weight))
     objective.check(net, name)
-    if config.swing_shifts and cls.objective != "integral":
+    if config.swing_shifts and not objective.points_have_gradient:
         raise SystemExit(f"{PROGRAM}: swing_shifts={config.swing_shifts}: the motion term needs the differentiable "
                          f"points of an integral objective; detector {name!r} trains by {cls.objective!r}")
     # the resume file is read before the data, so that a refused one fails at once

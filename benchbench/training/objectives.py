@@ -92,6 +92,8 @@ class Objective(ABC):
     """How a network learns: its stages, each with a loss on a batch; `requires` names the network methods they call."""
 
     requires: ClassVar[tuple[str, ...]] = ()
+    points_have_gradient: ClassVar[bool] = False
+    """Whether the network's own points (`net(x)`) carry a gradient in every stage, as the motion term needs."""
 
     def __init__(self, options: LossOptions) -> None:
         self.options = options
@@ -116,6 +118,7 @@ class IntegralObjective(Objective):
     """
 
     requires = ("heatmaps", "decode")
+    points_have_gradient = True
 
     def loss(self, net: nn.Module, x: torch.Tensor, keypoints: torch.Tensor) -> torch.Tensor:
         """The loss of a batch."""
