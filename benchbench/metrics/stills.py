@@ -7,6 +7,8 @@ Input is the runner's per-frame table (benchbench.core.frames) of labelled still
   swing set (same `group`: one scene, only the wheel moved) are centred on their group, so the
   gain says how much of the wheel's own motion the detector follows; ungrouped stills are centred
   on their common mean, so the gain also reflects how D varies between scenes.
+- disp_drmse_mm (and `.raw`), swing sets only: the RMSE of D's error after removing each set's
+  mean error, the stills' counterpart of a sequence's ΔD error.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from benchbench.metrics.delta import centred_rmse
 from benchbench.metrics.sequence import displacement_gain, displacements, error_bias, error_stats, text_column
 
 POOLED = "*"
@@ -21,7 +24,7 @@ POOLED = "*"
 
 
 def stills_metrics(frames: pd.DataFrame) -> dict[str, float]:
-    """disp_rmse_mm, disp_max_mm, disp_bias_mm and disp_gain (tracked and `.raw`) of labelled stills."""
+    """disp_rmse_mm, disp_max_mm, disp_bias_mm, disp_gain and, of swing sets, disp_drmse_mm (tracked and `.raw`) of labelled stills."""
     d = displacements(frames)
     groups = text_column(frames, "group")
     evaluation = d.assign(group=np.where(groups == "", POOLED, groups))
@@ -31,4 +34,6 @@ def stills_metrics(frames: pd.DataFrame) -> dict[str, float]:
         metrics.update(error_stats(errors, suffix))
         metrics.update(error_bias(errors, suffix))
         metrics.update(displacement_gain(evaluation, column, suffix, by="group"))
+        if (groups != "").any():
+            metrics[f"disp_drmse_mm{suffix}"] = centred_rmse(errors[groups != ""], groups[groups != ""])
     return metrics

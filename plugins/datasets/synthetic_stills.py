@@ -11,7 +11,7 @@ from benchbench.core.problems import ConfigProblem
 from benchbench.core.ranges import at_least, found, one_of, positive_range
 from benchbench.data.synthetic.geometry import WHEEL_POINTS
 from benchbench.data.synthetic.stills import SPLITS, StillsSpec, stills_split
-from benchbench.data.synthetic.swing import generate_swing, swing_folder
+from benchbench.data.synthetic.swing import SWING_CAMERAS, SwingMotion, generate_swing, swing_folder
 from benchbench_plugins.datasets.labelme import LabelMeStills
 
 
@@ -39,6 +39,12 @@ class SyntheticStills(Dataset):
         """0: the stills. N ≥ 2: swing sets instead: every scene of the split rendered at N wheel
         positions evenly over its play, everything else fixed, in one RoI box per scene; the
         images of one scene share meta.group, within which disp_gain is measured."""
+        swing_camera: str = "rail"
+        """Swing sets only. rail: the camera stays put and the wheel moves in the picture. wheel: the
+        camera rides with the wheel, as on a bogie frame and in the sequences, so the rail moves instead."""
+        swing_track_mm: float = 0.0
+        """Swing sets only: track travelled from one wheel position to the next (mm); 0 keeps the track bed
+        still, more scrolls it under the wheel as in a running train."""
 
         def check(self) -> list[ConfigProblem]:
             """A known split, kind and wheel point, scenes to render, a positive scale range, swing sets of >= 2 crops."""
@@ -52,13 +58,16 @@ class SyntheticStills(Dataset):
                 at_least("workers", self.workers, 0, integer=True),
                 None if swing == 0 or swing >= 2 else ConfigProblem("swing_shifts", swing, "0 or an integer >= 2"),
                 ConfigProblem("swing_shifts", swing, "0 with kind=full (swing sets are RoI crops)") if swing and self.kind == "full" else None,
+                one_of("swing_camera", self.swing_camera, SWING_CAMERAS),
+                at_least("swing_track_mm", self.swing_track_mm, 0.0),
             ), *positive_range("mm_per_px_min", self.mm_per_px_min, "mm_per_px_max", self.mm_per_px_max)]
 
     def __init__(self, config: "SyntheticStills.Config") -> None:
         super().__init__(config)
         self.spec = StillsSpec(**{f.name: getattr(config, f.name) for f in fields(StillsSpec)})
         self.cache = config.cache_dir or None
-        self.root = (swing_folder(self.spec, config.split, config.swing_shifts, self.cache) if config.swing_shifts
+        self.motion = SwingMotion(config.swing_camera, float(config.swing_track_mm))
+        self.root = (swing_folder(self.spec, config.split, config.swing_shifts, self.cache, self.motion) if config.swing_shifts
                      else self.spec.folder(self.cache, config.kind))
         self.first = 0
 
@@ -71,7 +80,8 @@ class SyntheticStills(Dataset):
         """The split's LabelMe folder, generated at the first len() or iteration."""
         config = self.config
         folder = (
-            generate_swing(self.spec, config.split, config.swing_shifts, self.cache, config.workers, first=self.first)
+            generate_swing(self.spec, config.split, config.swing_shifts, self.cache, config.workers, first=self.first,
+                           motion=self.motion)
             if config.swing_shifts
             else stills_split(self.spec, config.split, self.cache, config.workers, kind=config.kind, first=self.first)
         )

@@ -26,7 +26,7 @@ from benchbench.data.synthetic.params import BACKGROUNDS
 from benchbench.data.synthetic.sampling import sample_scene
 from benchbench.data.synthetic.projection import frame_keypoints, lateral_mm_per_px
 from benchbench.data.synthetic.render import render
-from benchbench.data.synthetic.scene import Scene, build_scene
+from benchbench.data.synthetic.scene import Pose, Scene, build_scene
 from benchbench.data.workers import render_parallel
 from benchbench.core.keypoints import crop_offset
 
@@ -88,9 +88,10 @@ def scene_split(spec: StillsSpec, index: int, splits: list[str]) -> str:
     return max(SPLITS, key=scene_crop_splits(spec, index, splits).count)
 
 
-def scene_info(spec: StillsSpec, index: int, scene: Scene) -> dict[str, Any]:
-    """The extras every label of a scene carries: its scale at P_r1, index, background and seed."""
-    return {"mm_per_px": lateral_mm_per_px(scene), "scene": index, "background": scene.params.background, "seed": spec.seed}
+def scene_info(spec: StillsSpec, index: int, scene: Scene, pose: Pose | None = None) -> dict[str, Any]:
+    """The extras every label of a scene (in a pose) carries: its scale at P_r1, index, background and seed."""
+    return {"mm_per_px": lateral_mm_per_px(scene, pose), "scene": index, "background": scene.params.background,
+            "seed": spec.seed}
 
 
 def render_scene(spec: StillsSpec, index: int, root: Path, splits: list[str], kind: str = "crop",
