@@ -93,6 +93,24 @@ def test_corner_and_normal_split():
     assert metrics["disp_max_mm.raw.corner"] == pytest.approx(0.0, abs=1e-9)
 
 
+def test_the_delta_d_error_outside_corner_cases_is_not_swamped_by_them():
+    frames = still_frames(n=40)
+    rng = np.random.default_rng(3)
+    frames["pred_P_w_x"] += 1.0 + rng.normal(0.0, 0.5, len(frames))  # steady offset and fine noise everywhere
+    frames.loc[30:35, "corner_case"] = "vegetation_occlusion"
+    frames.loc[30:35, "pred_P_w_x"] += 12.0  # weeds: gross errors on six frames
+    metrics = sequence_metrics(frames)
+    err = (frames["pred_P_w_x"] - frames["gt_P_w_x"]).to_numpy() * MM_PER_PX
+    normal = np.ones(len(frames), dtype=bool)
+    normal[30:36] = False
+    assert metrics["disp_drmse_mm.normal"] == pytest.approx(np.std(err[normal]))
+    assert metrics["disp_drmse_mm.corner"] == pytest.approx(np.std(err[~normal]))
+    assert metrics["disp_drmse_mm"] == pytest.approx(np.std(err))
+    assert metrics["disp_drmse_mm"] > 5 * metrics["disp_drmse_mm.normal"]
+    assert metrics["disp_drmse_mm.raw.normal"] == pytest.approx(0.0, abs=1e-9)
+    assert metrics["disp_drmse_mm.normal@s"] == pytest.approx(metrics["disp_drmse_mm.normal"])
+
+
 def test_unlabelled_frames_give_no_displacement_error_but_implausibility():
     frames = still_frames()
     frames[points_columns("gt")] = np.nan

@@ -23,6 +23,9 @@ and `fired_rules`. Names are flat (README.md, "What a run writes"); `<name>@<seq
   outliers dominate it.
 - disp_drmse_mm (and `.raw`): the ΔD error, the RMSE of D's error after removing each sequence's
   mean error (its bias); what the monitoring system's output, the change of D, is off by.
+  `.normal` / `.corner`: the same over the frames outside / inside corner cases, each part centred
+  on its own mean, so that a few gross errors under occluding weeds are told from the precision of
+  the ordinary frames.
 - disp_gain.ci (and `disp_gain.raw.ci`): half-width of the gain's 95% interval, the frames'
   serial correlation allowed for (benchbench.metrics.delta.slope_half_width). A sequence whose D
   moves too little for its noise has a wide interval: its gain says nothing.
@@ -186,14 +189,18 @@ def displacement_gain(evaluation: pd.DataFrame, column: str, suffix: str, by: st
     return {f"disp_gain{suffix}": float(np.sum(truth_all * found_all) / swing)} if swing > 1e-12 else {}
 
 
+def delta_error(evaluation: pd.DataFrame, column: str, suffix: str) -> dict[str, float]:
+    """disp_drmse_mm with a suffix: the RMSE of `column` less each named sequence's mean; empty where none is finite."""
+    named = evaluation[evaluation["sequence"] != ""]
+    drmse = centred_rmse(named[column].to_numpy(dtype=np.float64), named["sequence"].to_numpy())
+    return {f"disp_drmse_mm{suffix}": drmse} if np.isfinite(drmse) else {}
+
+
 def delta_metrics(evaluation: pd.DataFrame, column: str, displacement: str, suffix: str) -> dict[str, float]:
     """disp_drmse_mm and disp_gain.ci with a suffix, over the frames of named sequences; empty where not measurable."""
     ordered = evaluation[evaluation["sequence"] != ""].sort_values(["sequence", "frame"], kind="stable")
     groups = ordered["sequence"].to_numpy()
-    metrics: dict[str, float] = {}
-    drmse = centred_rmse(ordered[column].to_numpy(dtype=np.float64), groups)
-    if np.isfinite(drmse):
-        metrics[f"disp_drmse_mm{suffix}"] = drmse
+    metrics = delta_error(ordered, column, suffix)
     pairs = ordered[["D_gt_mm", displacement]].to_numpy(dtype=np.float64)
     finite = np.isfinite(pairs).all(axis=1)
     half_width = slope_half_width(pairs[finite, 0], pairs[finite, 1], groups[finite]) if finite.any() else float("nan")
@@ -225,6 +232,9 @@ def summarize(evaluation: pd.DataFrame) -> dict[str, float]:
         metrics.update(delta_metrics(evaluation, column, displacement, suffix))
         metrics.update(error_stats(errors[corner], f"{suffix}.corner"))
         metrics.update(error_stats(errors[~corner], f"{suffix}.normal"))
+        # each part centred on its own mean: what ΔD is worth away from the corner cases, and in them
+        metrics.update(delta_error(evaluation[corner], column, f"{suffix}.corner"))
+        metrics.update(delta_error(evaluation[~corner], column, f"{suffix}.normal"))
     return metrics
 
 

@@ -8,7 +8,7 @@ from typing import Iterator
 
 from benchbench.core.contracts import Dataset, PluginConfig, Sample
 from benchbench.core.problems import ConfigProblem
-from benchbench.core.ranges import at_least, found, one_of, positive_range
+from benchbench.core.ranges import at_least, between, found, one_of, positive_range
 from benchbench.data.synthetic.geometry import WHEEL_POINTS
 from benchbench.data.synthetic.stills import SPLITS, StillsSpec, stills_split
 from benchbench.data.synthetic.swing import SWING_CAMERAS, SwingMotion, generate_swing, swing_folder
@@ -60,6 +60,7 @@ class SyntheticStills(Dataset):
                 ConfigProblem("swing_shifts", swing, "0 with kind=full (swing sets are RoI crops)") if swing and self.kind == "full" else None,
                 one_of("swing_camera", self.swing_camera, SWING_CAMERAS),
                 at_least("swing_track_mm", self.swing_track_mm, 0.0),
+                between("weeds_share", self.weeds_share, 0.0, 1.0),
             ), *positive_range("mm_per_px_min", self.mm_per_px_min, "mm_per_px_max", self.mm_per_px_max)]
 
     def __init__(self, config: "SyntheticStills.Config") -> None:

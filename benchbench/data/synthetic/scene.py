@@ -14,6 +14,8 @@ from benchbench.data.synthetic.params import TRACK_GAUGE_MM, SceneParams
 from benchbench.data.synthetic.textures import GroundTexture, ground_texture
 
 SLEEPER_TOP_Y = -182.0
+WEED_SETBACK_MM = 90.0
+"""Tall weeds rooted this far nearer the camera than the points' cross-section stand in front of them."""
 NOISE_TILE = 256
 NOISE_SCALE = 16.0
 """The stored sensor-noise tile is int16 with this many counts per standard deviation."""
@@ -104,6 +106,15 @@ def grow_blades(rng: np.random.Generator, root: np.ndarray, count: int, spread_m
     bend = rng.normal(0, lean, (count, 2)) * height[:, None]
     t = np.linspace(0, 1, 4)
     return roots[:, None, :] + np.stack([bend[:, 0:1] * t**2, height[:, None] * t, bend[:, 1:2] * t**2], axis=-1)
+
+
+def tall_weed(rng: np.random.Generator, z: float) -> Tuft:
+    """A tuft of tall weeds rooted beside the gauge face at track position `z` (mm), tall enough to cover the points."""
+    blades = int(rng.integers(3, 8))
+    root = np.array([rng.uniform(-110.0, 15.0), SLEEPER_TOP_Y, z])
+    pts = grow_blades(rng, root, blades, 15.0, (190.0, 330.0), 0.25)
+    colour = tuple(int(c) for c in rng.choice([(60, 110, 40), (85, 130, 50), (110, 120, 55)]))
+    return Tuft(pts, colour, float(rng.uniform(2.0, 4.5)))
 
 
 def _tufts(rng: np.random.Generator, count: int, x_range: tuple[float, float], z_range: tuple[float, float],

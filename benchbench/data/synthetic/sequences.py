@@ -16,7 +16,7 @@ from benchbench.data.synthetic.params import SceneParams
 from benchbench.data.synthetic.projection import frame_keypoints, lateral_mm_per_px
 from benchbench.data.synthetic.render import render
 from benchbench.data.synthetic.sampling import sample_scene
-from benchbench.data.synthetic.scene import SLEEPER_TOP_Y, Pose, Scene, Tuft, build_scene, grow_blades
+from benchbench.data.synthetic.scene import WEED_SETBACK_MM, Pose, Scene, Tuft, build_scene, tall_weed
 from benchbench.data.synthetic.trajectory import (
     EXPOSURE_S, Interval, Motion, bounce, lateral_displacement, light_dip, smooth_noise, speed_profile,
 )
@@ -100,14 +100,7 @@ def _occluders(rng: np.random.Generator, track: np.ndarray, interval: Interval, 
     seen = track[interval.start:interval.end]
     lo, hi = float(seen.min()), float(seen.max())
     count = max(3, int((hi - lo) / 160.0))
-    tufts = []
-    for s in np.sort(rng.uniform(lo, hi, count)) + section_z - 90.0:
-        blades = int(rng.integers(3, 8))
-        root = np.array([rng.uniform(-110.0, 15.0), SLEEPER_TOP_Y, s])
-        pts = grow_blades(rng, root, blades, 15.0, (190.0, 330.0), 0.25)
-        colour = tuple(int(c) for c in rng.choice([(60, 110, 40), (85, 130, 50), (110, 120, 55)]))
-        tufts.append(Tuft(pts, colour, float(rng.uniform(2.0, 4.5))))
-    return tufts
+    return [tall_weed(rng, float(z)) for z in np.sort(rng.uniform(lo, hi, count)) + section_z - WEED_SETBACK_MM]
 
 
 @dataclass

@@ -21,12 +21,12 @@ from benchbench.data.cache import (MANIFEST, META, cached_folder, generation_loc
                                    without_defaults)
 from benchbench.data.labelme import write_sample
 from benchbench.data.synthetic.crops import centred_box, crop_boxes
-from benchbench.data.synthetic.geometry import DEFAULT_WHEEL_POINT
+from benchbench.data.synthetic.geometry import DEFAULT_WHEEL_POINT, reference_section_z
 from benchbench.data.synthetic.params import BACKGROUNDS
 from benchbench.data.synthetic.sampling import sample_scene
 from benchbench.data.synthetic.projection import frame_keypoints, lateral_mm_per_px
 from benchbench.data.synthetic.render import render
-from benchbench.data.synthetic.scene import Pose, Scene, build_scene
+from benchbench.data.synthetic.scene import WEED_SETBACK_MM, Pose, Scene, build_scene, tall_weed
 from benchbench.data.workers import render_parallel
 from benchbench.core.keypoints import crop_offset
 
@@ -48,10 +48,13 @@ class StillsSpec:
     backgrounds: list[str] = field(default_factory=lambda: list(BACKGROUNDS))
     wheel_point: str = DEFAULT_WHEEL_POINT
     """Where P_w lies on the wheel (geometry.WHEEL_POINTS); the images do not depend on it."""
+    weeds_share: float = 0.0
+    """Share of the scenes with tall weeds in front of the points, as in the sequences' vegetation_occlusion."""
 
     def key(self) -> dict[str, Any]:
         """The JSON-able parameters plus generator version that the cache is keyed on."""
-        return without_defaults({**asdict(self), "version": GENERATOR_VERSION}, wheel_point=DEFAULT_WHEEL_POINT)
+        return without_defaults({**asdict(self), "version": GENERATOR_VERSION}, wheel_point=DEFAULT_WHEEL_POINT,
+                                weeds_share=0.0)
 
     def folder(self, cache_dir: str | Path | None = None, kind: str = "crop") -> Path:
         """The cache folder of this set's crops, <cache>/synthetic/stills-<hash>, or of its full frames (…-full)."""
@@ -94,6 +97,18 @@ def scene_info(spec: StillsSpec, index: int, scene: Scene, pose: Pose | None = N
             "seed": spec.seed}
 
 
+def scene_pose(spec: StillsSpec, index: int, scene: Scene) -> Pose:
+    """The still pose of a scene: at rest, with tall weeds in front of the points in `weeds_share` of the scenes.
+
+    The weeds come from a stream of their own, so the rest of every scene is the same whatever the share.
+    """
+    rng = np.random.default_rng([spec.seed, index, 2])
+    if rng.random() >= spec.weeds_share:
+        return Pose()
+    section = reference_section_z(scene.params.wheel) - WEED_SETBACK_MM
+    return Pose(occluders=[tall_weed(rng, float(z)) for z in section + rng.uniform(-120.0, 120.0, int(rng.integers(1, 4)))])
+
+
 def render_scene(spec: StillsSpec, index: int, root: Path, splits: list[str], kind: str = "crop",
                  split: str | None = None) -> int:
     """Render and write one scene's crops (of `split` only, if given), or (kind='full') its full frame with its
@@ -105,12 +120,13 @@ def render_scene(spec: StillsSpec, index: int, root: Path, splits: list[str], ki
     keypoints = frame_keypoints(scene)
     labels = frame_keypoints(scene, wheel_point=spec.wheel_point)
     frame = (params.camera.width, params.camera.height)
-    info = scene_info(spec, index, scene)
+    pose = scene_pose(spec, index, scene)
+    info = {**scene_info(spec, index, scene), **({"weeds": len(pose.occluders)} if pose.occluders else {})}
     stem = f"scene{index:04d}"
     if kind == "full":
         # the crop boxes are the rng's last draws, so a full frame alone is the scene a crop shows
         roi = centred_box(keypoints, frame)
-        write_sample(root, scene_split(spec, index, splits), stem, render(scene), labels,
+        write_sample(root, scene_split(spec, index, splits), stem, render(scene, pose), labels,
                      {**info, "roi_box": list(roi)}, suffix="full")
         return 1
     mine = scene_crop_splits(spec, index, splits)
@@ -119,7 +135,7 @@ def render_scene(spec: StillsSpec, index: int, root: Path, splits: list[str], ki
     for k, box in enumerate(crop_boxes(keypoints, spec.crops_per_scene, rng, frame)):
         if split is not None and mine[k] != split:
             continue
-        crop = render(scene, window=box)
+        crop = render(scene, pose, window=box)
         write_sample(root, mine[k], f"{stem}_crop{k}", crop, crop_offset(labels, box[:2]),
                      {**info, "roi_box": list(box), "crop": k})
         written += 1

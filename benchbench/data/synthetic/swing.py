@@ -24,8 +24,8 @@ from benchbench.data.synthetic.projection import frame_keypoints
 from benchbench.data.synthetic.render import render
 from benchbench.data.synthetic.sampling import sample_scene
 from benchbench.data.synthetic.scene import Pose, Scene, build_scene
-from benchbench.data.synthetic.stills import (SPLITS, StillsSpec, crop_splits, first_scenes, scene_info, scene_rng,
-                                              scene_split)
+from benchbench.data.synthetic.stills import (SPLITS, StillsSpec, crop_splits, first_scenes, scene_info, scene_pose,
+                                              scene_rng, scene_split)
 from benchbench.data.workers import render_parallel
 from benchbench.core.keypoints import crop_offset
 
@@ -97,6 +97,8 @@ def render_swing(spec: StillsSpec, index: int, shifts: int, root: Path, split: s
         if c not in built:
             built[c] = build_scene(dataclasses.replace(params, wheel=dataclasses.replace(params.wheel, clearance=c)))
     scenes = [built[c] for c in scene_at]
+    weeds = scene_pose(spec, index, scenes[0]).occluders
+    poses = [dataclasses.replace(pose, occluders=weeds) for pose in poses]
     points = [frame_keypoints(scene, pose) for scene, pose in zip(scenes, poses)]
     frame = (params.camera.width, params.camera.height)
     # one box for the whole set, drawn from a stream of its own, so only the flange (or the rail) moves in it
