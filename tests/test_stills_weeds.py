@@ -35,6 +35,14 @@ def test_weeds_cover_some_scenes_and_leave_the_rest_and_the_truth_unchanged(tmp_
         assert near.mean() > 0.01
 
 
+def test_swing_sets_keep_a_scenes_weeds_at_every_position(tmp_path: Path) -> None:
+    weedy = stills(tmp_path, weeds_share=1.0, swing_shifts=2)
+    assert {s.meta.extra["weeds"] >= 1 for s in weedy} == {True}
+    for first, second in zip(weedy[::2], weedy[1::2]):
+        assert first.meta.group == second.meta.group
+        assert first.meta.extra["weeds"] == second.meta.extra["weeds"]
+
+
 def test_a_share_outside_0_to_1_is_refused_by_name() -> None:
     with pytest.raises(Exception, match="weeds_share"):
         build_plugin("dataset", {"name": "synthetic_stills", "weeds_share": 1.5})

@@ -27,13 +27,14 @@ def stills_metrics(frames: pd.DataFrame) -> dict[str, float]:
     """disp_rmse_mm, disp_max_mm, disp_bias_mm, disp_gain and, of swing sets, disp_drmse_mm (tracked and `.raw`) of labelled stills."""
     d = displacements(frames)
     groups = text_column(frames, "group")
-    evaluation = d.assign(group=np.where(groups == "", POOLED, groups))
+    in_set = groups != ""
+    evaluation = d.assign(group=np.where(in_set, groups, POOLED))
     metrics: dict[str, float] = {}
     for column, suffix in (("D_pred_mm", ""), ("D_raw_mm", ".raw")):
         errors = (evaluation[column] - evaluation["D_gt_mm"]).to_numpy(dtype=np.float64)
         metrics.update(error_stats(errors, suffix))
         metrics.update(error_bias(errors, suffix))
         metrics.update(displacement_gain(evaluation, column, suffix, by="group"))
-        if (groups != "").any():
-            metrics[f"disp_drmse_mm{suffix}"] = centred_rmse(errors[groups != ""], groups[groups != ""])
+        if in_set.any():
+            metrics[f"disp_drmse_mm{suffix}"] = centred_rmse(errors[in_set], groups[in_set])
     return metrics

@@ -92,9 +92,11 @@ def scene_split(spec: StillsSpec, index: int, splits: list[str]) -> str:
 
 
 def scene_info(spec: StillsSpec, index: int, scene: Scene, pose: Pose | None = None) -> dict[str, Any]:
-    """The extras every label of a scene (in a pose) carries: its scale at P_r1, index, background and seed."""
+    """The extras every label of a scene (in a pose) carries: its scale at P_r1, index, background, seed and
+    the count of weeds in front of the points, where there are any."""
+    weeds = {"weeds": len(pose.occluders)} if pose is not None and pose.occluders else {}
     return {"mm_per_px": lateral_mm_per_px(scene, pose), "scene": index, "background": scene.params.background,
-            "seed": spec.seed}
+            "seed": spec.seed, **weeds}
 
 
 def scene_pose(spec: StillsSpec, index: int, scene: Scene) -> Pose:
@@ -121,7 +123,7 @@ def render_scene(spec: StillsSpec, index: int, root: Path, splits: list[str], ki
     labels = frame_keypoints(scene, wheel_point=spec.wheel_point)
     frame = (params.camera.width, params.camera.height)
     pose = scene_pose(spec, index, scene)
-    info = {**scene_info(spec, index, scene), **({"weeds": len(pose.occluders)} if pose.occluders else {})}
+    info = scene_info(spec, index, scene, pose)
     stem = f"scene{index:04d}"
     if kind == "full":
         # the crop boxes are the rng's last draws, so a full frame alone is the scene a crop shows

@@ -23,7 +23,7 @@ from benchbench.data.synthetic.crops import crop_boxes
 from benchbench.data.synthetic.projection import frame_keypoints
 from benchbench.data.synthetic.render import render
 from benchbench.data.synthetic.sampling import sample_scene
-from benchbench.data.synthetic.scene import Pose, Scene, build_scene
+from benchbench.data.synthetic.scene import Pose, build_scene
 from benchbench.data.synthetic.stills import (SPLITS, StillsSpec, crop_splits, first_scenes, scene_info, scene_pose,
                                               scene_rng, scene_split)
 from benchbench.data.workers import render_parallel
@@ -91,11 +91,9 @@ def render_swing(spec: StillsSpec, index: int, shifts: int, root: Path, split: s
     """Render one scene at `shifts` wheel positions into one RoI box holding all of them; returns images."""
     params = sample_scene(scene_rng(spec, index), (spec.mm_per_px_min, spec.mm_per_px_max), tuple(spec.backgrounds))
     clearances = swing_clearances(params.wheel.play, shifts)
-    built: dict[float, Scene] = {}
     scene_at, poses = swing_poses(clearances, motion)
-    for c in scene_at:
-        if c not in built:
-            built[c] = build_scene(dataclasses.replace(params, wheel=dataclasses.replace(params.wheel, clearance=c)))
+    built = {c: build_scene(dataclasses.replace(params, wheel=dataclasses.replace(params.wheel, clearance=c)))
+             for c in dict.fromkeys(scene_at)}
     scenes = [built[c] for c in scene_at]
     weeds = scene_pose(spec, index, scenes[0]).occluders
     poses = [dataclasses.replace(pose, occluders=weeds) for pose in poses]
