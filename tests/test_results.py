@@ -4,7 +4,8 @@ import json
 
 import pytest
 
-from benchbench.records.files import find_ok_record, read_record, record_path, run_key, write_record
+from benchbench.core.registry import get_plugin_class
+from benchbench.records.files import KEY_NEUTRAL, find_ok_record, read_record, record_path, run_key, write_record
 from benchbench.records.record import SCHEMA_VERSION, RunRecord
 from benchbench.report.reference import reference_dir
 
@@ -22,6 +23,25 @@ def test_key_ignores_volatile_keys_but_not_the_rest():
     assert run_key(base, {"dataset": "d1"}) == run_key(same, {"dataset": "d1"})
     assert run_key(base, {"dataset": "d1"}) != run_key(base, {"dataset": "d2"})
     assert run_key(base, {}) != run_key({**base, "seed": 1}, {})
+
+
+def test_options_added_later_at_their_neutral_value_keep_the_keys_of_older_records():
+    older = read_record(reference_dir() / "8500a65a9dc8a3ab.json")
+    assert "weeds_share" not in older.config["dataset"]
+    assert run_key(older.config, older.fingerprints) == older.key
+    newer = {**older.config, "dataset": {**older.config["dataset"], **{k: v for (g, k), v in KEY_NEUTRAL.items()
+                                                                        if g == "dataset"}}}
+    assert run_key(newer, older.fingerprints) == older.key
+    for option, value in (("weeds_share", 0.3), ("swing_camera", "wheel"), ("swing_track_mm", 137.0)):
+        changed = {**newer, "dataset": {**newer["dataset"], option: value}}
+        assert run_key(changed, older.fingerprints) != older.key, option
+
+
+def test_every_key_neutral_option_is_an_option_of_its_group_defaulting_to_that_value():
+    config = get_plugin_class("dataset", "synthetic_stills").Config()
+    for (group, option), value in KEY_NEUTRAL.items():
+        assert group == "dataset" and getattr(config, option) == value, option
+
 
 AXES = {"detector": "a", "tracker": "none"}
 

@@ -13,14 +13,34 @@ from benchbench.records.record import STATUSES, RunRecord, record_problem
 
 VOLATILE_KEYS: tuple[str, ...] = ("force", "output")
 """Top-level config keys that do not change a run's numbers and so stay out of its key."""
+KEY_NEUTRAL: dict[tuple[str, str], Any] = {
+    ("dataset", "swing_camera"): "rail",
+    ("dataset", "swing_track_mm"): 0.0,
+    ("dataset", "weeds_share"): 0.0,
+}
+"""Options added after records were keyed, each at the value that does what runs made before it did.
+
+Left out of a run's key at that value, so that an option added later does not change the key of
+every run made without it, and reruns find the records made before it existed.
+"""
 FAILED_BESIDE = ".failed.json"
 """Suffix of a failed rerun's record kept beside the ok record of its key, which it does not replace."""
 
 
 def run_key(config: dict[str, Any], fingerprints: dict[str, str]) -> str:
-    """Hash of the config (less volatile keys) and the content fingerprints of data and weights."""
-    stable = {k: v for k, v in config.items() if k not in VOLATILE_KEYS}
+    """Hash of the config (less volatile keys and key-neutral options) and the content fingerprints of data and weights."""
+    stable = {k: _less_neutral(k, v) for k, v in config.items() if k not in VOLATILE_KEYS}
     return key_of({"config": stable, "fingerprints": fingerprints})
+
+
+def _less_neutral(group: str, options: Any) -> Any:
+    """A config group's options less those at their KEY_NEUTRAL value."""
+    if not isinstance(options, dict):
+        return options
+    return {k: v for k, v in options.items() if KEY_NEUTRAL.get((group, k), _NOT_NEUTRAL) != v}
+
+
+_NOT_NEUTRAL = object()
 
 
 def records_dir(output_dir: str | Path) -> Path:
