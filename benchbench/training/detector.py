@@ -34,7 +34,7 @@ from benchbench.training.overrides import Group, parse_overrides, plugin_group
 from benchbench.training.profiles import PROFILES, TrainProfile
 from benchbench.training.schedule import DecaySchedule, StepDecay
 from benchbench.training.splits import joint_fingerprint, load_split
-from benchbench.training.swing import d_change_error, load_swing, pair_crops, pair_index
+from benchbench.training.swing import MotionTermOptions, d_change_error, load_swing, pair_crops, pair_index
 
 PROGRAM = "benchbench.train"
 
@@ -50,9 +50,12 @@ def profile_node(name: str) -> TrainProfile:
 
 
 @dataclass
-class DetectorTrainConfig(RunOptions):
+class DetectorTrainConfig(MotionTermOptions, RunOptions):
     """Trains a CNN detector on a dataset's train split, validating on its val split every epoch; writes
-    <out>/best.pt (best validation x-error), best_<stage>.pt and last.pt (resume)."""
+    <out>/best.pt (best validation x-error), best_<stage>.pt and last.pt (resume).
+
+    The motion term (`swing_shifts=N`) needs an integral objective; its error of D's change is
+    normalised like the point loss."""
 
     GROUPS: ClassVar[dict[str, Group]] = {
         "detector": plugin_group("detector", "lightpointnet", trainable),
@@ -85,14 +88,6 @@ class DetectorTrainConfig(RunOptions):
     heatmap_weight: float = 1.0
     """Integral objectives: weight of the KL term pulling each softmax heatmap towards a Gaussian
     at the true point (0: the plain integral L1 loss)."""
-    swing_shifts: int = 0
-    """Integral objectives: wheel positions per scene of the training split's swing sets, whose pairs
-    a motion term adds to every step (0: no motion term)."""
-    swing_pairs: int = 8
-    """Pairs of swing crops per step."""
-    swing_weight: float = 1.0
-    """Weight of the motion term (L1 of the error of D's change within a pair, normalised like the
-    point loss) beside the objective's loss."""
     swing_augment: bool = True
     """Augment each swing crop of the motion term as the training batches are (`augment`), its truth moved with it."""
 

@@ -32,13 +32,13 @@ from benchbench.training.options import RunOptions
 from benchbench.training.overrides import parse_overrides
 from benchbench.training.schedule import DecaySchedule, StepDecay
 from benchbench.training.splits import Split, joint_fingerprint, load_split
-from benchbench.training.swing import SwingSets, d_change_error, load_swing, pair_index
+from benchbench.training.swing import MotionTermOptions, SwingSets, d_change_error, load_swing, pair_index
 
 PROGRAM = "benchbench.train refiner"
 
 
 @dataclass
-class RefinerTrainConfig(RunOptions):
+class RefinerTrainConfig(MotionTermOptions, RunOptions):
     """Trains the patch refiner on a dataset's crops from centres near the truth, with a motion term on
     swing-set pairs; keeps the best epoch (validation x-error) as <run_dir>/best.pt. Resumes from
     <run_dir>/last.pt when the options are the same."""
@@ -70,11 +70,8 @@ class RefinerTrainConfig(RunOptions):
     corrupt_fraction: float = 0.5
     """Share of the batches drawn from the corrupted copy of the training crops."""
     swing_shifts: int = 2
-    """Wheel positions per scene of the training swing sets the motion term pairs (0: no motion term)."""
-    swing_pairs: int = 8
-    """Pairs of swing crops per step."""
-    swing_weight: float = 1.0
-    """Weight of the motion term (L1 of the error of D's difference within a pair, px) beside the point loss."""
+    """Wheel positions per scene of the training swing sets the motion term pairs (0: none); on by default
+    for a refiner, its error in px."""
     batch: int = 32
     lr: float = 1e-3
     milestones: list[float] = field(default_factory=lambda: [0.6, 0.85])

@@ -20,6 +20,19 @@ from benchbench.data.augment import Augmenter
 
 
 @dataclass
+class MotionTermOptions:
+    """The motion term's options of a training config (`swing_shifts=`, `swing_pairs=`, `swing_weight=`)."""
+
+    swing_shifts: int = 0
+    """Wheel positions per scene of the training split's swing sets, whose pairs the motion term adds
+    to every step (0: no motion term)."""
+    swing_pairs: int = 8
+    """Pairs of swing crops per step."""
+    swing_weight: float = 1.0
+    """Weight of the motion term (L1 of the error of D's change within a pair) beside the point loss."""
+
+
+@dataclass
 class SwingSets:
     """Crops of swing sets in memory, with the index of the set each belongs to."""
 
