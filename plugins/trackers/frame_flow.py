@@ -25,13 +25,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from benchbench.core.contracts import Calibration, PluginConfig, Tracker, TrackStep
-from benchbench.core.plausibility import PlausibilityConfig, RuleCheck, RuleEngine
+from benchbench.core.plausibility import PlausibilityConfig, RuleEngine
 from benchbench.core.problems import ConfigProblem
 from benchbench.core.ranges import at_least, between, found, positive
+from benchbench_plugins.trackers.bands import BandOptions, band_about, frame_step
 from benchbench_plugins.trackers.registration import Band, StructureKey, band_shift, prepared
-
-UNREGISTERED = "unregistered"
-"""Fired-rule mark of a frame whose wheel or rail band could not be registered."""
 
 
 @dataclass
@@ -49,8 +47,8 @@ class FrameFlowTracker(Tracker):
     wants_frames = True
 
     @dataclass
-    class Config(PluginConfig, PlausibilityConfig):
-        """The rules' gates (PlausibilityConfig), the bands, the registration and the filter's noises."""
+    class Config(PluginConfig, PlausibilityConfig, BandOptions):
+        """The rules' gates (PlausibilityConfig), the bands (BandOptions), the registration and the filter's noises."""
 
         detector_sigma_mm: float = 4.0
         """Standard deviation of a detected x: how far the detector is trusted for the level."""
@@ -70,14 +68,6 @@ class FrameFlowTracker(Tracker):
         is not used (the band unregistered). The wheel rides in the camera's bogie and moves little between frames (at
         most 0.35 px on the six synthetic sequences), so such a step is something else matched as if it moved: weeds
         passing over the band, whose false shifts would otherwise add up."""
-        blur_sigma_px: float = 1.0
-        """Gaussian smoothing before the x-gradient, px."""
-        wheel_band_px: tuple[int, int, int, int] = (-42, 22, -80, -4)
-        """The wheel's band relative to P_w: left, right, top, bottom (the flange's outline above the tip)."""
-        rail_margin_px: int = 12
-        """Columns beyond P_r1 and P_r2 in the rail head's band."""
-        rail_rows_px: tuple[int, int] = (-3, 3)
-        """The rail head's band's top and bottom relative to the rail points' row."""
         rail_key_frames: int = 1
         """Frames whose per-pixel median is the rail head's key (1: one frame, matched in x on all its pixels). With
         several, what runs past behind the rail drops out of the key; it is matched on its strongest gradients
@@ -152,14 +142,7 @@ class FrameFlowTracker(Tracker):
             self.variance *= 1.0 - gain
         self.previous_image = image
         out[:, 0] = self.x
-        return self.step(out, check, registered)
-
-    def step(self, points: np.ndarray, check: RuleCheck, registered: bool) -> TrackStep:
-        """The TrackStep of a frame: the rule engine's verdict, `corrected` where the images moved rejected points."""
-        if not registered:
-            return TrackStep(points=points.astype(np.float32), verdict=check.verdict, fired_rules=check.fired + (UNREGISTERED,))
-        verdict = "corrected" if check.rejected else check.verdict
-        return TrackStep(points=points.astype(np.float32), verdict=verdict, fired_rules=check.fired)
+        return frame_step(out, check, registered)
 
     def point_row(self, which: int) -> float:
         """The row of the wheel's (0) or the rail's (1) point in the rule engine's last output."""
@@ -168,14 +151,7 @@ class FrameFlowTracker(Tracker):
     def band(self, image: np.ndarray, which: int) -> Band:
         """The wheel's (0) or the rail head's (1) band about the current estimate."""
         assert self.x is not None
-        y = self.point_row(which)
-        if which == 0:
-            left, right, top, bottom = self.config.wheel_band_px
-            return Band.clipped(self.x[0] + left, self.x[0] + right, y + top, y + bottom, image.shape)
-        margin = self.config.rail_margin_px
-        top, bottom = self.config.rail_rows_px
-        low, high = sorted(self.x[1:])
-        return Band.clipped(low - margin, high + margin, y + top, y + bottom, image.shape)
+        return band_about(self.config, which, self.x, self.point_row(which), image.shape)
 
     def new_rail_key(self) -> StructureKey | None:
         """An empty median key for the rail head, where the config asks for one (rail_key_frames > 1)."""

@@ -41,6 +41,10 @@ class Shift:
 
 
 NO_SHIFT = Shift(dx=float("nan"), score=-1.0)
+ROW_SLACK = 1
+"""Rows a FrameKey is searched above and below its own, for the bounce of the wheel and the rail."""
+ROW_PREFERENCE = 0.05
+"""How much better another row must match than the key's own to be taken."""
 
 
 def prepared(image: np.ndarray, blur_sigma: float) -> np.ndarray:
@@ -137,5 +141,41 @@ class StructureKey:
             return NO_SHIFT
         scores = cv2.matchTemplate(image[rows, left:right], self.template, cv2.TM_CCORR_NORMED, mask=self.mask)
         row = int(np.argmax(scores.max(axis=1)))
+        position, score = subpixel_peak(scores[row])
+        return Shift(dx=ox + position - self.search, score=score)
+
+
+@dataclass
+class FrameKey:
+    """A band of one prepared frame as a key, matched on all its pixels in x about its last displacement and
+    ±ROW_SLACK rows about its own."""
+
+    template: np.ndarray
+    band: Band
+    search: int
+    """Largest x-shift searched about the last displacement, px."""
+    dx: float = 0.0
+    """Displacement in x since the key, as last measured."""
+
+    @classmethod
+    def of(cls, image: np.ndarray, band: Band, search: int) -> "FrameKey | None":
+        """The key of `band` in a prepared image; None where the band does not fit it or has no texture."""
+        inner = image[band.top : band.bottom, band.left + search : band.right - search]
+        if band.left < 0 or band.right > image.shape[1] or inner.shape[0] < 2 or inner.shape[1] < 4 or float(inner.std()) < 1e-3:
+            return None
+        return cls(inner.astype(np.float32), band, search)
+
+    def match(self, image: np.ndarray) -> Shift:
+        """The x-displacement since the key in a prepared image; NO_SHIFT where the band leaves the image."""
+        b, ox = self.band, int(round(self.dx))
+        rows = slice(b.top - ROW_SLACK, b.bottom + ROW_SLACK)
+        left, right = b.left + ox, b.right + ox
+        if rows.start < 0 or rows.stop > image.shape[0] or left < 0 or right > image.shape[1]:
+            return NO_SHIFT
+        scores = cv2.matchTemplate(image[rows, left:right], self.template, cv2.TM_CCOEFF_NORMED)
+        best = scores.max(axis=1)
+        # another row only where it matches clearly better: along a slanted outline a row's shift stands in for an
+        # x-shift, and the x-shift would be under-measured
+        row = int(np.argmax(best)) if best.max() > best[ROW_SLACK] + ROW_PREFERENCE else ROW_SLACK
         position, score = subpixel_peak(scores[row])
         return Shift(dx=ox + position - self.search, score=score)

@@ -1,0 +1,184 @@
+"""The `frame_anchor` tracker: each band held to one key frame through occlusions, the detector fixing only the key's place.
+
+It sees each frame's RoI crop beside the points (Tracker.wants_frames) and registers the wheel's
+and the rail's bands in x (plugins/trackers/bands.py) against a key frame made once. A point's x
+is then the key's place in the image (its anchor) plus the band's displacement since the key.
+ΔD does not see a constant error, so the detector is needed only for the anchor: every frame the
+key matches gives one more estimate of it (the detection less the displacement), and the anchor
+is their running mean, in which the detector's slow errors settle into a constant instead of
+reaching ΔD.
+
+A key is not handed over to a newer frame while it matches (every hand-over adds its error to
+the anchor, so chained keys drift). It is held through frames that do not match (weeds, blur),
+while the points coast on the detections, slowly, and it is matched again, at the same anchor,
+when the band reappears; only after `hold_frames` frames without a match (the band's look has
+changed for good: a curve, a switch) is a new key made, its anchor the current estimate. A match
+counts where its correlation reaches `min_score` and it moved no further from the last one than
+the band can in the frames between. The rule engine gates the detections as in `frame_flow`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from benchbench.core.contracts import Calibration, PluginConfig, Tracker, TrackStep
+from benchbench.core.plausibility import PlausibilityConfig, RuleCheck, RuleEngine
+from benchbench.core.problems import ConfigProblem
+from benchbench.core.ranges import at_least, between, found, positive
+from benchbench_plugins.trackers.bands import BAND_POINTS, RAIL, WHEEL, BandOptions, band_about, frame_step
+from benchbench_plugins.trackers.registration import FrameKey, prepared
+
+
+@dataclass
+class HeldKey:
+    """One band's key frame and its anchor: the x's (1 or 2) of the band's points in the key, estimated, with their variances."""
+
+    key: FrameKey
+    anchor: np.ndarray
+    variance: np.ndarray
+    misses: int = 0
+    """Frames since the key last matched."""
+
+
+@dataclass
+class Estimate:
+    """The three x's being tracked and their variances (px²)."""
+
+    x: np.ndarray
+    variance: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+
+class FrameAnchorTracker(Tracker):
+    """Points from held key frames' registered displacements plus anchors averaged from the detections."""
+
+    wants_frames = True
+
+    @dataclass
+    class Config(PluginConfig, PlausibilityConfig, BandOptions):
+        """The rules' gates (PlausibilityConfig), the bands (BandOptions), the keys' matching and holding, the noises."""
+
+        detector_sigma_mm: float = 4.0
+        """Standard deviation of a detected x."""
+        min_score: float = 0.6
+        """Lowest normalised correlation of a band with its key that counts as a match."""
+        search_px: int = 4
+        """Largest x-shift searched about the band's last displacement, px."""
+        wheel_step_px: float = 1.25
+        """Largest change of the wheel band's displacement between consecutive matches, px (the wheel rides in the
+        camera's bogie: at most 0.35 px per frame on the six synthetic sequences)."""
+        rail_step_px: float = 3.75
+        """Largest change of the rail band's displacement between consecutive matches, px."""
+        wheel_regain_px: float = 0.3
+        """The wheel's step bound grows by this × √(frames without a match), px: how far it may have moved unseen."""
+        rail_regain_px: float = 1.0
+        """The rail's step bound grows by this × √(frames without a match), px."""
+        hold_frames: int = 300
+        """Frames a key is held without a match before a new one is made."""
+        lost_sigma_px: float = 0.05
+        """Per-frame motion uncertainty of a point whose band did not match (the detections then move it, slowly)."""
+        anchor_sigma_px: float = 0.01
+        """Per-frame change of an anchor allowed for (the band's look changing slowly)."""
+        gate_sigma: float = 3.0
+        """A detection further than this many standard deviations from the anchor's estimate is not used for it."""
+        corrected_noise_factor: float = 100.0
+        """Measurement variance × this for a detection the rule engine corrects (between TH1 and TH0)."""
+
+        def check(self) -> list[ConfigProblem]:
+            """The gates' ranges (PlausibilityConfig), positive noises and bounds, a correlation floor in [−1, 1]."""
+            return [*super().check(), *found(
+                positive("detector_sigma_mm", self.detector_sigma_mm),
+                between("min_score", self.min_score, -1, 1),
+                at_least("search_px", self.search_px, 1, integer=True),
+                positive("wheel_step_px", self.wheel_step_px),
+                positive("rail_step_px", self.rail_step_px),
+                at_least("wheel_regain_px", self.wheel_regain_px, 0),
+                at_least("rail_regain_px", self.rail_regain_px, 0),
+                at_least("hold_frames", self.hold_frames, 0, integer=True),
+                positive("lost_sigma_px", self.lost_sigma_px),
+                at_least("anchor_sigma_px", self.anchor_sigma_px, 0),
+                positive("gate_sigma", self.gate_sigma),
+                at_least("corrected_noise_factor", self.corrected_noise_factor, 1),
+                at_least("blur_sigma_px", self.blur_sigma_px, 0),
+            )]
+
+    def __init__(self, config: Config) -> None:
+        super().__init__(config)
+        self.engine = RuleEngine(config)
+        self.reset(Calibration(mm_per_px=1.0))
+
+    def reset(self, calibration: Calibration) -> None:
+        """Start a sequence: the estimate starts at its first finite detection, the keys at the first frame after."""
+        self.engine.reset(calibration.mm_per_px, calibration.fps)
+        self.detector_var = (self.config.detector_sigma_mm / calibration.mm_per_px) ** 2
+        self.estimate: Estimate | None = None
+        self.keys: list[HeldKey | None] = [None, None]
+
+    def update(self, points: np.ndarray, t: float, frame: np.ndarray | None = None) -> TrackStep:
+        """This frame's points, with the rule engine's verdict (or `corrected` where the images moved them)."""
+        detection = np.asarray(points, dtype=np.float64).reshape(3, 2)
+        gated, check = self.engine.step(detection.tolist(), t)
+        out = np.array(gated, dtype=np.float64)
+        if self.estimate is None:
+            if not np.isfinite(detection).all():
+                return TrackStep(points=out.astype(np.float32), verdict=check.verdict, fired_rules=check.fired)
+            self.estimate = Estimate(detection[:, 0].copy(), np.full(3, self.detector_var))
+        image = None if frame is None else prepared(frame, self.config.blur_sigma_px)
+        registered = [self.follow(which, image, detection[:, 0], check) for which in (WHEEL, RAIL)]
+        out[:, 0] = self.estimate.x
+        return frame_step(out, check, all(registered))
+
+    def measurement_var(self, check: RuleCheck) -> float:
+        """The variance of this frame's detected x's: infinite where the rules reject it, inflated where they correct it."""
+        if check.rejected:
+            return float("inf")
+        return self.detector_var * (self.config.corrected_noise_factor if check.corrected else 1.0)
+
+    def follow(self, which: int, image: np.ndarray | None, detected: np.ndarray, check: RuleCheck) -> bool:
+        """Move the band's points by its key's match, or coast them on the detection where it does not match; whether it matched."""
+        assert self.estimate is not None
+        points, config, estimate = BAND_POINTS[which], self.config, self.estimate
+        held = self.keys[which]
+        if image is None:
+            self.coast(points, detected, check)
+            return False
+        row = self.engine.previous[points[0]][1] if self.engine.previous is not None else 0.0
+        if held is None or held.misses > config.hold_frames:
+            key = FrameKey.of(image, band_about(config, which, estimate.x, row, image.shape), config.search_px)
+            if key is None:
+                self.keys[which] = None
+                self.coast(points, detected, check)
+                return False
+            self.keys[which] = HeldKey(key, estimate.x[points].copy(), estimate.variance[points].copy())
+            return True
+        found = held.key.match(image)
+        step = config.wheel_step_px if which == WHEEL else config.rail_step_px
+        regain = config.wheel_regain_px if which == WHEEL else config.rail_regain_px
+        if not (found.score >= config.min_score and abs(found.dx - held.key.dx) <= step + regain * np.sqrt(held.misses)):
+            held.misses += 1
+            self.coast(points, detected, check)
+            return False
+        held.key.dx, held.misses = found.dx, 0
+        held.variance = held.variance + config.anchor_sigma_px**2
+        measured = self.measurement_var(check)
+        innovation = detected[points] - found.dx - held.anchor
+        usable = innovation**2 < config.gate_sigma**2 * (held.variance + measured)
+        gain = np.where(usable, held.variance / (held.variance + measured), 0.0)
+        held.anchor = held.anchor + gain * innovation
+        held.variance = held.variance * (1.0 - gain)
+        estimate.x[points] = held.anchor + found.dx
+        # the anchor's own uncertainty is a constant offset, which ΔD does not see: coasting from here starts
+        # from the motion's uncertainty alone
+        estimate.variance[points] = 0.0
+        return True
+
+    def coast(self, points: list[int], detected: np.ndarray, check: RuleCheck) -> None:
+        """Points whose band did not match: held, their uncertainty growing by lost_sigma_px, pulled by the detection."""
+        assert self.estimate is not None
+        estimate = self.estimate
+        estimate.variance[points] += self.config.lost_sigma_px**2
+        variance = estimate.variance[points]
+        gain = variance / (variance + self.measurement_var(check))
+        estimate.x[points] += gain * (detected[points] - estimate.x[points])
+        estimate.variance[points] = variance * (1.0 - gain)
