@@ -9,7 +9,7 @@ Printed, as ratios of figures measured here:
   raise the other;
 - end to end on the best backend with the patch refiner on ONNX Runtime at the detector's precision,
   against the same backend without it (the bar: 0.85);
-- end to end on the best backend with the frame_flow tracker, which registers each RoI against its key
+- end to end on the best backend with each frame-aware tracker (frame_flow, frame_anchor), which registers each RoI against its key
   frame, against the same backend with tracker none (the bar: 0.75), and the track stage's ms per frame;
 - ONNX Runtime fp32 at least 1.3× PyTorch eager fp32 (batch-1 latency).
 Load from elsewhere on a shared machine only ever adds time, so the fastest round is the least
@@ -42,8 +42,10 @@ CAMERA_FPS = 30.0
 BAR_FPS = 100.0
 REFINER_BAR = 0.85
 """End to end with the refiner at least this share of the rate without it."""
-FRAME_FLOW_BAR = 0.75
-"""End to end with tracker frame_flow at least this share of the rate with tracker none."""
+FRAME_TRACKERS = ("frame_flow", "frame_anchor")
+"""The trackers that see the frames."""
+FRAME_TRACKER_BAR = 0.75
+"""End to end with a tracker that sees the frames at least this share of the rate with tracker none."""
 FRAME_SIZE = (1920, 1080)
 BOX = (832, 412, 256, 256)
 PIPELINE_FRAMES = 120
@@ -178,19 +180,20 @@ def test_end_to_end_with_the_refiner_on_the_best_backend(benchmark, detector, pr
           f"latency {figures['pipeline_latency_ms']:.1f} ms")
 
 
-def test_end_to_end_with_frame_flow_on_the_best_backend(benchmark, detector, predictors) -> None:
+@pytest.mark.parametrize("tracker", FRAME_TRACKERS)
+def test_end_to_end_with_a_frame_tracker_on_the_best_backend(benchmark, detector, predictors, tracker) -> None:
     if not BEST:
         pytest.skip("run with the end-to-end benchmark, which picks the best backend")
     camera = Camera()
     runs: list[dict[str, float]] = []
-    benchmark.pedantic(lambda: runs.append(end_to_end(detector, predictors[BEST[0]], camera, True, tracker="frame_flow")),
+    benchmark.pedantic(lambda: runs.append(end_to_end(detector, predictors[BEST[0]], camera, True, tracker=tracker)),
                        rounds=3, iterations=1, warmup_rounds=0)
     if benchmark.stats is None:
         pytest.skip("benchmarks are disabled")
     plain = fastest_run([end_to_end(detector, predictors[BEST[0]], camera, True, tracker="none") for _ in range(3)])
     END_TO_END[f"{BEST[0]}, two-stage, tracker=none"] = plain
-    END_TO_END[f"{BEST[0]}, two-stage, tracker=frame_flow"] = figures = fastest_run(runs)
-    print(f"\nLightPointNet + tracker=frame_flow end to end on {BEST[0]}: {figures['pipeline_fps']:.1f} FPS "
+    END_TO_END[f"{BEST[0]}, two-stage, tracker={tracker}"] = figures = fastest_run(runs)
+    print(f"\nLightPointNet + tracker={tracker} end to end on {BEST[0]}: {figures['pipeline_fps']:.1f} FPS "
           f"(track {figures['pipeline_ms.track']:.2f} ms per frame), with tracker=none {plain['pipeline_fps']:.1f} FPS "
           f"(track {plain['pipeline_ms.track']:.2f} ms)")
 
@@ -215,11 +218,13 @@ def test_real_time_ratios() -> None:
     if refined:
         print(f"  end to end on {refined[0]} / without the refiner: "
               f"{END_TO_END[refined[0]]['pipeline_fps'] / fps:.2f} (bar {REFINER_BAR:.2f})")
-    flow, none = (END_TO_END.get(f"{BEST[0]}, two-stage, tracker={name}") for name in ("frame_flow", "none"))
-    if flow and none:
-        print(f"  end to end with tracker=frame_flow / with tracker=none: {flow['pipeline_fps'] / none['pipeline_fps']:.2f} "
-              f"(bar {FRAME_FLOW_BAR:.2f}; track stage {flow['pipeline_ms.track']:.2f} against {none['pipeline_ms.track']:.2f} "
-              "ms per frame)")
+    none = END_TO_END.get(f"{BEST[0]}, two-stage, tracker=none")
+    for name in FRAME_TRACKERS:
+        flow = END_TO_END.get(f"{BEST[0]}, two-stage, tracker={name}")
+        if flow and none:
+            print(f"  end to end with tracker={name} / with tracker=none: {flow['pipeline_fps'] / none['pipeline_fps']:.2f} "
+                  f"(bar {FRAME_TRACKER_BAR:.2f}; track stage {flow['pipeline_ms.track']:.2f} against "
+                  f"{none['pipeline_ms.track']:.2f} ms per frame)")
     print(f"  onnxruntime fp32 / pytorch eager fp32 speed, fastest rounds: {ort_speedup:.2f} (bar 1.3; "
           f"medians {MEDIAN_S['pytorch fp32'] / MEDIAN_S['onnxruntime fp32']:.2f})")
     # The end-to-end rates are reported, not asserted: against the fixed camera rate they would be timed
