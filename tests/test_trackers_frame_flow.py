@@ -105,7 +105,8 @@ def test_a_frame_it_cannot_register_keeps_the_rule_engines_verdict():
     assert UNREGISTERED not in ";".join(table.loc[:19, "fired_rules"])
 
 
-def test_frame_flow_runs_on_labelled_sequences_and_on_a_video(tmp_path) -> None:
+@pytest.mark.parametrize("tracker", ["frame_flow", "frame_anchor"])
+def test_a_frame_tracker_runs_on_labelled_sequences_and_on_a_video(tmp_path, tracker: str) -> None:
     images, truth = drawn_sequence(12, seed=5)
     folder = tmp_path / "data" / "drawn"
     (folder / FRAMES_DIR).mkdir(parents=True)
@@ -114,7 +115,7 @@ def test_frame_flow_runs_on_labelled_sequences_and_on_a_video(tmp_path) -> None:
     rows = [f"{k},{k / 30!r}," + ",".join(f"{v:.3f}" for v in truth[k].reshape(6)) for k in range(len(images))]
     (folder / GT).write_text("frame,time_s,x_w,y_w,x_r1,y_r1,x_r2,y_r2\n" + "\n".join(rows) + "\n")
     (folder / META).write_text(json.dumps({"fps": 30.0, "mm_per_px": MM}))
-    options = ["refiner=none", "tracker=frame_flow",
+    options = ["refiner=none", f"tracker={tracker}",
                *(f"tracker.{key}=[{','.join(map(str, value))}]" for key, value in DRAWN_BANDS.items())]
     record = run_once(tmp_path / "labelled", "dataset=labelled_sequences", f"dataset.root={tmp_path / 'data'}",
                       "detector=template_line", *options)
