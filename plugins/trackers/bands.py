@@ -13,6 +13,8 @@ import numpy as np
 
 from benchbench.core.contracts import TrackStep
 from benchbench.core.plausibility import RuleCheck
+from benchbench.core.problems import ConfigProblem
+from benchbench.core.ranges import at_least, positive
 from benchbench_plugins.trackers.registration import Band
 
 UNREGISTERED = "unregistered"
@@ -25,7 +27,7 @@ BAND_POINTS: tuple[list[int], list[int]] = ([0], [1, 2])
 
 @dataclass
 class BandOptions:
-    """Where the bands lie about the points, and the smoothing before their x-gradient."""
+    """Where the bands lie about the points, the smoothing before their x-gradient, and how far a detection is trusted."""
 
     blur_sigma_px: float = 1.0
     """Gaussian smoothing before the x-gradient, px."""
@@ -35,6 +37,22 @@ class BandOptions:
     """Columns beyond P_r1 and P_r2 in the rail head's band."""
     rail_rows_px: tuple[int, int] = (-3, 3)
     """The rail head's band's top and bottom relative to the rail points' row."""
+    detector_sigma_mm: float = 4.0
+    """Standard deviation of a detected x: how far the detector is trusted."""
+    corrected_noise_factor: float = 100.0
+    """Measurement variance × this for a detection the rule engine corrects (between TH1 and TH0)."""
+
+    def band_problems(self) -> list[ConfigProblem | None]:
+        """A smoothing of ≥ 0 px, a positive detector sigma, a corrected detection's factor of ≥ 1."""
+        return [at_least("blur_sigma_px", self.blur_sigma_px, 0), positive("detector_sigma_mm", self.detector_sigma_mm),
+                at_least("corrected_noise_factor", self.corrected_noise_factor, 1)]
+
+
+def detection_variance(options: BandOptions, check: RuleCheck, mm_per_px: float) -> float:
+    """The variance (px²) of a detected x: infinite where the rules reject it, × corrected_noise_factor where they correct it."""
+    if check.rejected:
+        return float("inf")
+    return (options.detector_sigma_mm / mm_per_px) ** 2 * (options.corrected_noise_factor if check.corrected else 1.0)
 
 
 def band_about(options: BandOptions, which: int, x: np.ndarray, row: float, shape: tuple[int, ...]) -> Band:

@@ -27,7 +27,8 @@ from benchbench.core.contracts import Calibration, PluginConfig, Tracker, TrackS
 from benchbench.core.plausibility import PlausibilityConfig, RuleCheck, RuleEngine
 from benchbench.core.problems import ConfigProblem
 from benchbench.core.ranges import at_least, between, found, positive
-from benchbench_plugins.trackers.bands import BAND_POINTS, RAIL, WHEEL, BandOptions, band_about, frame_step
+from benchbench_plugins.trackers.bands import (BAND_POINTS, RAIL, WHEEL, BandOptions, band_about, detection_variance,
+                                               frame_step)
 from benchbench_plugins.trackers.registration import FrameKey, prepared
 
 
@@ -59,8 +60,6 @@ class FrameAnchorTracker(Tracker):
     class Config(PluginConfig, PlausibilityConfig, BandOptions):
         """The rules' gates (PlausibilityConfig), the bands (BandOptions), the keys' matching and holding, the noises."""
 
-        detector_sigma_mm: float = 4.0
-        """Standard deviation of a detected x."""
         min_score: float = 0.6
         """Lowest normalised correlation of a band with its key that counts as a match."""
         search_px: int = 4
@@ -82,13 +81,11 @@ class FrameAnchorTracker(Tracker):
         """Per-frame change of an anchor allowed for (the band's look changing slowly)."""
         gate_sigma: float = 3.0
         """A detection further than this many standard deviations from the anchor's estimate is not used for it."""
-        corrected_noise_factor: float = 100.0
-        """Measurement variance × this for a detection the rule engine corrects (between TH1 and TH0)."""
 
         def check(self) -> list[ConfigProblem]:
             """The gates' ranges (PlausibilityConfig), positive noises and bounds, a correlation floor in [−1, 1]."""
             return [*super().check(), *found(
-                positive("detector_sigma_mm", self.detector_sigma_mm),
+                *self.band_problems(),
                 between("min_score", self.min_score, -1, 1),
                 at_least("search_px", self.search_px, 1, integer=True),
                 positive("wheel_step_px", self.wheel_step_px),
@@ -99,8 +96,6 @@ class FrameAnchorTracker(Tracker):
                 positive("lost_sigma_px", self.lost_sigma_px),
                 at_least("anchor_sigma_px", self.anchor_sigma_px, 0),
                 positive("gate_sigma", self.gate_sigma),
-                at_least("corrected_noise_factor", self.corrected_noise_factor, 1),
-                at_least("blur_sigma_px", self.blur_sigma_px, 0),
             )]
 
     def __init__(self, config: Config) -> None:
@@ -111,7 +106,7 @@ class FrameAnchorTracker(Tracker):
     def reset(self, calibration: Calibration) -> None:
         """Start a sequence: the estimate starts at its first finite detection, the keys at the first frame after."""
         self.engine.reset(calibration.mm_per_px, calibration.fps)
-        self.detector_var = (self.config.detector_sigma_mm / calibration.mm_per_px) ** 2
+        self.mm_per_px = calibration.mm_per_px
         self.estimate: Estimate | None = None
         self.keys: list[HeldKey | None] = [None, None]
 
@@ -123,17 +118,12 @@ class FrameAnchorTracker(Tracker):
         if self.estimate is None:
             if not np.isfinite(detection).all():
                 return TrackStep(points=out.astype(np.float32), verdict=check.verdict, fired_rules=check.fired)
-            self.estimate = Estimate(detection[:, 0].copy(), np.full(3, self.detector_var))
+            self.estimate = Estimate(detection[:, 0].copy(), np.full(3, detection_variance(self.config, RuleCheck(),
+                                                                                               self.mm_per_px)))
         image = None if frame is None else prepared(frame, self.config.blur_sigma_px)
         registered = [self.follow(which, image, detection[:, 0], check) for which in (WHEEL, RAIL)]
         out[:, 0] = self.estimate.x
         return frame_step(out, check, all(registered))
-
-    def measurement_var(self, check: RuleCheck) -> float:
-        """The variance of this frame's detected x's: infinite where the rules reject it, inflated where they correct it."""
-        if check.rejected:
-            return float("inf")
-        return self.detector_var * (self.config.corrected_noise_factor if check.corrected else 1.0)
 
     def follow(self, which: int, image: np.ndarray | None, detected: np.ndarray, check: RuleCheck) -> bool:
         """Move the band's points by its key's match, or coast them on the detection where it does not match; whether it matched."""
@@ -161,7 +151,7 @@ class FrameAnchorTracker(Tracker):
             return False
         held.key.dx, held.misses = found.dx, 0
         held.variance = held.variance + config.anchor_sigma_px**2
-        measured = self.measurement_var(check)
+        measured = detection_variance(self.config, check, self.mm_per_px)
         innovation = detected[points] - found.dx - held.anchor
         usable = innovation**2 < config.gate_sigma**2 * (held.variance + measured)
         gain = np.where(usable, held.variance / (held.variance + measured), 0.0)
@@ -179,6 +169,6 @@ class FrameAnchorTracker(Tracker):
         estimate = self.estimate
         estimate.variance[points] += self.config.lost_sigma_px**2
         variance = estimate.variance[points]
-        gain = variance / (variance + self.measurement_var(check))
+        gain = variance / (variance + detection_variance(self.config, check, self.mm_per_px))
         estimate.x[points] += gain * (detected[points] - estimate.x[points])
         estimate.variance[points] = variance * (1.0 - gain)

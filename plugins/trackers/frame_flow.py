@@ -25,10 +25,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from benchbench.core.contracts import Calibration, PluginConfig, Tracker, TrackStep
-from benchbench.core.plausibility import PlausibilityConfig, RuleEngine
+from benchbench.core.plausibility import PlausibilityConfig, RuleCheck, RuleEngine
 from benchbench.core.problems import ConfigProblem
 from benchbench.core.ranges import at_least, between, found, positive
-from benchbench_plugins.trackers.bands import BandOptions, band_about, frame_step
+from benchbench_plugins.trackers.bands import BandOptions, band_about, detection_variance, frame_step
 from benchbench_plugins.trackers.registration import Band, StructureKey, band_shift, prepared
 
 
@@ -50,14 +50,10 @@ class FrameFlowTracker(Tracker):
     class Config(PluginConfig, PlausibilityConfig, BandOptions):
         """The rules' gates (PlausibilityConfig), the bands (BandOptions), the registration and the filter's noises."""
 
-        detector_sigma_mm: float = 4.0
-        """Standard deviation of a detected x: how far the detector is trusted for the level."""
         shift_sigma_px: float = 0.05
         """Standard deviation of one frame's registered shift increment."""
         lost_sigma_px: float = 1.0
         """Per-frame motion uncertainty of a band that could not be registered."""
-        corrected_noise_factor: float = 100.0
-        """Measurement variance × this for a detection the rule engine corrects (between TH1 and TH0)."""
         min_score: float = 0.8
         """Lowest normalised correlation at which a band counts as registered. Lower floors let weeds passing over
         a band through, whose false shifts add up from key to key."""
@@ -83,14 +79,12 @@ class FrameFlowTracker(Tracker):
         def check(self) -> list[ConfigProblem]:
             """The gates' ranges (PlausibilityConfig), positive noises, a correlation floor in [−1, 1], a search of ≥ 1 px."""
             return [*super().check(), *found(
-                positive("detector_sigma_mm", self.detector_sigma_mm),
+                *self.band_problems(),
                 positive("shift_sigma_px", self.shift_sigma_px),
                 positive("lost_sigma_px", self.lost_sigma_px),
-                at_least("corrected_noise_factor", self.corrected_noise_factor, 1),
                 between("min_score", self.min_score, -1, 1),
                 at_least("search_px", self.search_px, 1, integer=True),
                 positive("wheel_max_step_px", self.wheel_max_step_px),
-                at_least("blur_sigma_px", self.blur_sigma_px, 0),
                 at_least("rail_key_frames", self.rail_key_frames, 1, integer=True),
                 between("rail_key_mask", self.rail_key_mask, 0, 0.95),
                 between("rail_min_score", self.rail_min_score, -1, 1),
@@ -105,7 +99,7 @@ class FrameFlowTracker(Tracker):
     def reset(self, calibration: Calibration) -> None:
         """Start a sequence: the filters start at its first finite detection, the keys at its first frame."""
         self.engine.reset(calibration.mm_per_px, calibration.fps)
-        self.detector_var = (self.config.detector_sigma_mm / calibration.mm_per_px) ** 2
+        self.mm_per_px = calibration.mm_per_px
         self.x: np.ndarray | None = None
         self.variance = np.zeros(3)
         self.keys: list[KeyedBand | None] = [None, None]
@@ -121,7 +115,7 @@ class FrameFlowTracker(Tracker):
         if self.x is None:
             if np.isfinite(detection).all():
                 self.x = detection[:, 0].copy()
-                self.variance[:] = self.detector_var
+                self.variance[:] = detection_variance(self.config, RuleCheck(), self.mm_per_px)
                 self.keys = [self.keyed(image, k) for k in range(2)]
                 if self.rail_key is not None and image is not None:
                     self.grow_rail_key(image)
@@ -135,11 +129,9 @@ class FrameFlowTracker(Tracker):
         registered = not lost.any()
         self.x = self.x + np.where(lost, 0.0, motion)
         self.variance += np.where(lost, self.config.lost_sigma_px**2, self.config.shift_sigma_px**2)
-        if not check.rejected:
-            factor = self.config.corrected_noise_factor if check.corrected else 1.0
-            gain = self.variance / (self.variance + self.detector_var * factor)
-            self.x += gain * (detection[:, 0] - self.x)
-            self.variance *= 1.0 - gain
+        gain = self.variance / (self.variance + detection_variance(self.config, check, self.mm_per_px))
+        self.x += gain * (detection[:, 0] - self.x)
+        self.variance *= 1.0 - gain
         self.previous_image = image
         out[:, 0] = self.x
         return frame_step(out, check, registered)
