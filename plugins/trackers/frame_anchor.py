@@ -75,8 +75,13 @@ class FrameAnchorTracker(Tracker):
         """The rail's step bound grows by this × √(frames without a match), px."""
         hold_frames: int = 300
         """Frames a key is held without a match before a new one is made."""
-        lost_sigma_px: float = 0.05
-        """Per-frame motion uncertainty of a point whose band did not match (the detections then move it, slowly)."""
+        wheel_lost_sigma_px: float = 0.05
+        """Per-frame motion uncertainty of P_w while the wheel's band does not match (the detections then move it,
+        slowly: the wheel rides in the camera's bogie)."""
+        rail_lost_sigma_px: float = 0.5
+        """Per-frame motion uncertainty of the rail points while the rail's band does not match: the rail sways under
+        the bogie by up to about 0.5 px per frame on the synthetic sequences, so the detections take it over within
+        about ten frames."""
         anchor_sigma_px: float = 0.01
         """Per-frame change of an anchor allowed for (the band's look changing slowly)."""
         gate_sigma: float = 3.0
@@ -93,7 +98,8 @@ class FrameAnchorTracker(Tracker):
                 at_least("wheel_regain_px", self.wheel_regain_px, 0),
                 at_least("rail_regain_px", self.rail_regain_px, 0),
                 at_least("hold_frames", self.hold_frames, 0, integer=True),
-                positive("lost_sigma_px", self.lost_sigma_px),
+                positive("wheel_lost_sigma_px", self.wheel_lost_sigma_px),
+                positive("rail_lost_sigma_px", self.rail_lost_sigma_px),
                 at_least("anchor_sigma_px", self.anchor_sigma_px, 0),
                 positive("gate_sigma", self.gate_sigma),
             )]
@@ -131,23 +137,24 @@ class FrameAnchorTracker(Tracker):
         points, config, estimate = BAND_POINTS[which], self.config, self.estimate
         held = self.keys[which]
         if image is None:
-            self.coast(points, detected, check)
+            self.coast(which, detected, check)
             return False
         row = self.engine.previous[points[0]][1] if self.engine.previous is not None else 0.0
         if held is None or held.misses > config.hold_frames:
             key = FrameKey.of(image, band_about(config, which, estimate.x, row, image.shape), config.search_px)
             if key is None:
                 self.keys[which] = None
-                self.coast(points, detected, check)
+                self.coast(which, detected, check)
                 return False
             self.keys[which] = HeldKey(key, estimate.x[points].copy(), estimate.variance[points].copy())
             return True
-        found = held.key.match(image)
+        # after misses, searched about where the coasting points say the band is now
+        found = held.key.match(image, float(np.mean(estimate.x[points] - held.anchor)) if held.misses else None)
         step = config.wheel_step_px if which == WHEEL else config.rail_step_px
         regain = config.wheel_regain_px if which == WHEEL else config.rail_regain_px
         if not (found.score >= config.min_score and abs(found.dx - held.key.dx) <= step + regain * np.sqrt(held.misses)):
             held.misses += 1
-            self.coast(points, detected, check)
+            self.coast(which, detected, check)
             return False
         held.key.dx, held.misses = found.dx, 0
         held.variance = held.variance + config.anchor_sigma_px**2
@@ -163,11 +170,12 @@ class FrameAnchorTracker(Tracker):
         estimate.variance[points] = 0.0
         return True
 
-    def coast(self, points: list[int], detected: np.ndarray, check: RuleCheck) -> None:
-        """Points whose band did not match: held, their uncertainty growing by lost_sigma_px, pulled by the detection."""
+    def coast(self, which: int, detected: np.ndarray, check: RuleCheck) -> None:
+        """A band's points while it does not match: held, their uncertainty growing by its lost sigma, pulled by the detection."""
         assert self.estimate is not None
-        estimate = self.estimate
-        estimate.variance[points] += self.config.lost_sigma_px**2
+        points, estimate = BAND_POINTS[which], self.estimate
+        lost = self.config.wheel_lost_sigma_px if which == WHEEL else self.config.rail_lost_sigma_px
+        estimate.variance[points] += lost**2
         variance = estimate.variance[points]
         gain = variance / (variance + detection_variance(self.config, check, self.mm_per_px))
         estimate.x[points] += gain * (detected[points] - estimate.x[points])

@@ -165,9 +165,10 @@ class FrameKey:
             return None
         return cls(inner.astype(np.float32), band, search)
 
-    def match(self, image: np.ndarray) -> Shift:
-        """The x-displacement since the key in a prepared image; NO_SHIFT where the band leaves the image."""
-        b, ox = self.band, int(round(self.dx))
+    def match(self, image: np.ndarray, about: float | None = None) -> Shift:
+        """The x-displacement since the key in a prepared image, searched about `about` (default: the last one);
+        NO_SHIFT where the band leaves the image."""
+        b, ox = self.band, int(round(self.dx if about is None else about))
         rows = slice(b.top - ROW_SLACK, b.bottom + ROW_SLACK)
         left, right = b.left + ox, b.right + ox
         if rows.start < 0 or rows.stop > image.shape[0] or left < 0 or right > image.shape[1]:
