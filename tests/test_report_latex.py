@@ -23,7 +23,7 @@ RECORDS = REPO / "results" / "records"
 TABLES = ("metrics", "tab4", "tab5", "precision")
 PAPER = ("fig9_bins", "fig13_bins", "tab4_delta", "tab4", "tab5")
 """The paper's tables that must fit the page as they are, shrunk by nothing."""
-SIZES = ("\\small", "\\footnotesize", "\\scriptsize")
+SIZES = ("\\small", "\\footnotesize", "\\scriptsize", "\\tiny")
 needs_pdflatex = pytest.mark.skipif(shutil.which("pdflatex") is None, reason="pdflatex not installed (apt-get "
                                     "install texlive-latex-base texlive-latex-recommended; .ci/run installs it)")
 needs_pdftoppm = pytest.mark.skipif(shutil.which("pdftoppm") is None,

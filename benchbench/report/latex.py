@@ -26,7 +26,8 @@ PAGE_PT = 469.0
 """Width of both columns (article with twocolumn: \\textwidth): the widest a table* may be."""
 GAP_PT = 12.0
 """Space booktabs' tabular puts between two columns (2 \\tabcolsep)."""
-FONT_SIZES: tuple[tuple[str, float], ...] = (("\\small", 5.0), ("\\footnotesize", 4.5), ("\\scriptsize", 3.9))
+FONT_SIZES: tuple[tuple[str, float], ...] = (("\\small", 5.0), ("\\footnotesize", 4.5), ("\\scriptsize", 3.9),
+                                             ("\\tiny", 3.3))
 """The font sizes tried, largest first, each with the width of one character of a cell in points."""
 CONSTANT_COLUMNS: tuple[str, ...] = ("n", "samples")
 """Value columns named in the caption instead where every row has the same value."""
