@@ -1,4 +1,4 @@
-"""What the frame-aware trackers share: where the wheel's and the rail's bands lie about the points, and a frame's step.
+"""What the frame-aware trackers share: where the bands lie about the points, a detection's variance, a frame's step.
 
 The wheel's band is the flange's outline above P_w; the rail's is the rail head from P_r1 to P_r2
 in a few rows about their row (one band for both edges: the gauge-side edge alone is too faint in

@@ -71,17 +71,32 @@ def subpixel_peak(scores: np.ndarray) -> tuple[float, float]:
     return float(k), float(scores[k])
 
 
+def key_patch(image: np.ndarray, band: Band, search: int) -> np.ndarray | None:
+    """The inner part of `band` (less `search` columns on each side) in a prepared image, as a key's template; None
+    where the band does not fit the image, is too small to match or has no texture."""
+    inner = image[band.top : band.bottom, band.left + search : band.right - search]
+    if band.left < 0 or band.right > image.shape[1] or inner.shape[0] < 2 or inner.shape[1] < 4 or float(inner.std()) < 1e-3:
+        return None
+    return inner.astype(np.float32)
+
+
+def window(image: np.ndarray, rows: slice, left: int, right: int) -> np.ndarray | None:
+    """The rows and columns [left, right) of an image to search a key in; None where they leave it."""
+    if rows.start < 0 or rows.stop > image.shape[0] or left < 0 or right > image.shape[1]:
+        return None
+    return image[rows, left:right]
+
+
 def band_shift(reference: np.ndarray, current: np.ndarray, band: Band, search: int) -> Shift:
     """The x-shift of `band` of the prepared `reference` image in the prepared `current` one, searched over ±`search` px.
 
     NO_SHIFT where the band is too small to match (it left the image) or has no texture.
     """
-    rows = slice(band.top, band.bottom)
-    template = reference[rows, band.left + search : band.right - search]
-    left, right = band.left, band.right
-    if template.shape[0] < 2 or template.shape[1] < 4 or left < 0 or right > current.shape[1] or float(template.std()) < 1e-3:
+    template = key_patch(reference, band, search)
+    searched = window(current, slice(band.top, band.bottom), band.left, band.right)
+    if template is None or searched is None:
         return NO_SHIFT
-    scores = cv2.matchTemplate(current[rows, left:right], template, cv2.TM_CCOEFF_NORMED)[0]
+    scores = cv2.matchTemplate(searched, template, cv2.TM_CCOEFF_NORMED)[0]
     position, score = subpixel_peak(scores)
     return Shift(dx=position - search, score=score)
 
@@ -117,11 +132,10 @@ class StructureKey:
         """Collect one frame's band (the first fixes the band); False where the band does not fit the image."""
         if self.band is None:
             self.band, self.top = band, top
-        b = self.band
-        inner = image[b.top : b.bottom, b.left + self.search : b.right - self.search]
-        if b.left < 0 or b.right > image.shape[1] or inner.shape[0] < 2 or inner.shape[1] < 4 or float(inner.std()) < 1e-3:
+        inner = key_patch(image, self.band, self.search)
+        if inner is None:
             return False
-        self.patches.append(inner.astype(np.float32))
+        self.patches.append(inner)
         if len(self.patches) >= self.frames:
             template = np.median(np.stack(self.patches), axis=0).astype(np.float32)
             strength = np.abs(template)
@@ -135,11 +149,10 @@ class StructureKey:
         assert self.band is not None and self.template is not None and self.mask is not None
         b = self.band
         ox, oy = int(round(self.dx)), int(round(top - self.top))
-        rows = slice(b.top + oy - 1, b.bottom + oy + 1)
-        left, right = b.left + ox, b.right + ox
-        if rows.start < 0 or rows.stop > image.shape[0] or left < 0 or right > image.shape[1]:
+        searched = window(image, slice(b.top + oy - 1, b.bottom + oy + 1), b.left + ox, b.right + ox)
+        if searched is None:
             return NO_SHIFT
-        scores = cv2.matchTemplate(image[rows, left:right], self.template, cv2.TM_CCORR_NORMED, mask=self.mask)
+        scores = cv2.matchTemplate(searched, self.template, cv2.TM_CCORR_NORMED, mask=self.mask)
         row = int(np.argmax(scores.max(axis=1)))
         position, score = subpixel_peak(scores[row])
         return Shift(dx=ox + position - self.search, score=score)
@@ -160,20 +173,17 @@ class FrameKey:
     @classmethod
     def of(cls, image: np.ndarray, band: Band, search: int) -> "FrameKey | None":
         """The key of `band` in a prepared image; None where the band does not fit it or has no texture."""
-        inner = image[band.top : band.bottom, band.left + search : band.right - search]
-        if band.left < 0 or band.right > image.shape[1] or inner.shape[0] < 2 or inner.shape[1] < 4 or float(inner.std()) < 1e-3:
-            return None
-        return cls(inner.astype(np.float32), band, search)
+        template = key_patch(image, band, search)
+        return None if template is None else cls(template, band, search)
 
     def match(self, image: np.ndarray, about: float | None = None) -> Shift:
         """The x-displacement since the key in a prepared image, searched about `about` (default: the last one);
         NO_SHIFT where the band leaves the image."""
         b, ox = self.band, int(round(self.dx if about is None else about))
-        rows = slice(b.top - ROW_SLACK, b.bottom + ROW_SLACK)
-        left, right = b.left + ox, b.right + ox
-        if rows.start < 0 or rows.stop > image.shape[0] or left < 0 or right > image.shape[1]:
+        searched = window(image, slice(b.top - ROW_SLACK, b.bottom + ROW_SLACK), b.left + ox, b.right + ox)
+        if searched is None:
             return NO_SHIFT
-        scores = cv2.matchTemplate(image[rows, left:right], self.template, cv2.TM_CCOEFF_NORMED)
+        scores = cv2.matchTemplate(searched, self.template, cv2.TM_CCOEFF_NORMED)
         best = scores.max(axis=1)
         # another row only where it matches clearly better: along a slanted outline a row's shift stands in for an
         # x-shift, and the x-shift would be under-measured
