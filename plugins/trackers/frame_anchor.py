@@ -8,6 +8,11 @@ key matches gives one more estimate of it (the detection less the displacement),
 is their running mean, in which the detector's slow errors settle into a constant instead of
 reaching ΔD.
 
+A key's template is remade once, from its first `key_frames` matches: their bands, moved back by
+their displacements, give a per-pixel median, matched without the pixels that changed most
+between them (what runs past behind the band), so that a fastening or ballast in the key frame
+does not pull the matches.
+
 A key is not handed over to a newer frame while it matches (every hand-over adds its error to
 the anchor, so chained keys drift). It is held through frames that do not match (weeds, blur),
 while the points coast on the detections, slowly, and it is matched again, at the same anchor,
@@ -84,6 +89,12 @@ class FrameAnchorTracker(Tracker):
         about ten frames."""
         anchor_sigma_px: float = 0.01
         """Per-frame change of an anchor allowed for (the band's look changing slowly)."""
+        key_frames: int = 8
+        """Matched frames whose bands, moved back by their displacements, are the key's template (their per-pixel
+        median) from then on; 1: the key frame's band alone."""
+        key_unsteady_share: float = 0.3
+        """Share of the template's pixels, those that changed most between its frames (what runs past behind the band,
+        a passing fastening), left out of the match."""
         gate_sigma: float = 3.0
         """A detection further than this many standard deviations from the anchor's estimate is not used for it."""
 
@@ -101,6 +112,8 @@ class FrameAnchorTracker(Tracker):
                 positive("wheel_lost_sigma_px", self.wheel_lost_sigma_px),
                 positive("rail_lost_sigma_px", self.rail_lost_sigma_px),
                 at_least("anchor_sigma_px", self.anchor_sigma_px, 0),
+                at_least("key_frames", self.key_frames, 1, integer=True),
+                between("key_unsteady_share", self.key_unsteady_share, 0, 0.9),
                 positive("gate_sigma", self.gate_sigma),
             )]
 
@@ -141,7 +154,8 @@ class FrameAnchorTracker(Tracker):
             return False
         row = self.engine.previous[points[0]][1] if self.engine.previous is not None else 0.0
         if held is None or held.misses > config.hold_frames:
-            key = FrameKey.of(image, band_about(config, which, estimate.x, row, image.shape), config.search_px)
+            key = FrameKey.of(image, band_about(config, which, estimate.x, row, image.shape), config.search_px,
+                              config.key_frames, config.key_unsteady_share)
             if key is None:
                 self.keys[which] = None
                 self.coast(which, detected, check)
@@ -157,6 +171,8 @@ class FrameAnchorTracker(Tracker):
             self.coast(which, detected, check)
             return False
         held.key.dx, held.misses = found.dx, 0
+        if held.key.learning:
+            held.key.add_view(image, found.dx)
         held.variance = held.variance + config.anchor_sigma_px**2
         measured = detection_variance(self.config, check, self.mm_per_px)
         innovation = detected[points] - found.dx - held.anchor

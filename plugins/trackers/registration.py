@@ -45,6 +45,9 @@ ROW_SLACK = 1
 """Rows a FrameKey is searched above and below its own, for the bounce of the wheel and the rail."""
 ROW_PREFERENCE = 0.05
 """How much better another row must match than the key's own to be taken."""
+STRONG_GRADIENT_QUANTILE = 0.9
+"""Quantile of a key's gradient magnitudes taken as the level of its strong gradients, against which its pixels'
+changes between views are weighed."""
 
 
 def prepared(image: np.ndarray, blur_sigma: float) -> np.ndarray:
@@ -160,8 +163,8 @@ class StructureKey:
 
 @dataclass
 class FrameKey:
-    """A band of one prepared frame as a key, matched on all its pixels in x about its last displacement and
-    ±ROW_SLACK rows about its own."""
+    """A band of one prepared frame as a key, matched in x about its last displacement and ±ROW_SLACK rows about its
+    own; its template can be remade once from several matched frames (add_view), without the pixels that changed."""
 
     template: np.ndarray
     band: Band
@@ -169,12 +172,22 @@ class FrameKey:
     """Largest x-shift searched about the last displacement, px."""
     dx: float = 0.0
     """Displacement in x since the key, as last measured."""
+    frames: int = 1
+    """Matched frames from whose views the template is remade; 1: the key frame's band stays the template."""
+    unsteady_share: float = 0.0
+    """Share of the remade template's pixels, those that changed most between its views, left out of the match."""
+    mask: np.ndarray | None = None
+    """Pixels of the template matched (1) or left out (0); None: all of them."""
+    views: list[np.ndarray] = field(default_factory=list)
+    """Matched frames' bands, moved back by their displacements, from which the template is remade."""
 
     @classmethod
-    def of(cls, image: np.ndarray, band: Band, search: int) -> "FrameKey | None":
-        """The key of `band` in a prepared image; None where the band does not fit it or has no texture."""
+    def of(cls, image: np.ndarray, band: Band, search: int, frames: int = 1,
+           unsteady_share: float = 0.0) -> "FrameKey | None":
+        """The key of `band` in a prepared image, to be remade from `frames` views; None where the band does not fit
+        the image or has no texture."""
         template = key_patch(image, band, search)
-        return None if template is None else cls(template, band, search)
+        return None if template is None else cls(template, band, search, frames=frames, unsteady_share=unsteady_share)
 
     def match(self, image: np.ndarray, about: float | None = None) -> Shift:
         """The x-displacement since the key in a prepared image, searched about `about` (default: the last one);
@@ -183,10 +196,39 @@ class FrameKey:
         searched = window(image, slice(b.top - ROW_SLACK, b.bottom + ROW_SLACK), b.left + ox, b.right + ox)
         if searched is None:
             return NO_SHIFT
-        scores = cv2.matchTemplate(searched, self.template, cv2.TM_CCOEFF_NORMED)
+        scores = cv2.matchTemplate(searched, self.template, cv2.TM_CCOEFF_NORMED, mask=self.mask)
         best = scores.max(axis=1)
         # another row only where it matches clearly better: along a slanted outline a row's shift stands in for an
         # x-shift, and the x-shift would be under-measured
         row = int(np.argmax(best)) if best.max() > best[ROW_SLACK] + ROW_PREFERENCE else ROW_SLACK
         position, score = subpixel_peak(scores[row])
         return Shift(dx=ox + position - self.search, score=score)
+
+    @property
+    def learning(self) -> bool:
+        """Whether the template is still to be remade from views of matched frames (it is remade once)."""
+        return self.mask is None and self.frames > 1
+
+    def add_view(self, image: np.ndarray, dx: float) -> None:
+        """Add a matched prepared frame's band, moved back by `dx`, to the key; once `frames` are added, the template is
+        their per-pixel median, matched without its `unsteady_share` of pixels that changed most between them."""
+        b, width = self.band, self.template.shape[1]
+        columns = np.arange(width, dtype=np.float32) + (b.left + self.search + dx)
+        if columns[0] < 1 or columns[-1] > image.shape[1] - 3:
+            return
+        rows = np.arange(b.top, b.bottom, dtype=np.float32)
+        map_x, map_y = np.meshgrid(columns, rows)
+        # cubic interpolation: the band at the key's place to a fraction of a pixel, its outlines as sharp as in a frame
+        self.views.append(cv2.remap(image, map_x, map_y, cv2.INTER_CUBIC))
+        if len(self.views) < self.frames:
+            return
+        views = np.stack(self.views)
+        template = np.median(views, axis=0).astype(np.float32)
+        strength = np.abs(template)
+        # a pixel's change against its own gradient plus the band's strong ones: what runs past behind the band changes
+        # by as much as an outline is strong, while an outline's own contrast changes by a share of it (with what
+        # is behind it), so it is kept
+        level = float(np.quantile(strength, STRONG_GRADIENT_QUANTILE))
+        unsteady = np.median(np.abs(views - template), axis=0) / (strength + level + 1e-6)
+        self.template, self.views = template, []
+        self.mask = (unsteady <= np.quantile(unsteady, 1.0 - self.unsteady_share)).astype(np.float32)
