@@ -122,7 +122,7 @@ def test_a_frame_tracker_runs_on_labelled_sequences_and_on_a_video(tmp_path, tra
     assert record.status == "ok", record.error
     assert record.metrics["n_frames@drawn"] == 12 and np.isfinite(record.metrics["disp_drmse_mm"])
     frames = pd.read_csv(tmp_path / "labelled" / record.artifacts["predictions"])
-    registered = ~frames["fired_rules"].fillna("").str.contains(UNREGISTERED)
+    registered = ~frames["fired_rules"].astype("string").fillna("").str.contains(UNREGISTERED)
     assert registered[1:].mean() > 0.5  # the frames reached the tracker, and most of them registered
     writer = VideoWriter(tmp_path / "clip.avi", 30.0, (256, 256))
     for image in images:
