@@ -15,6 +15,9 @@ Printed, as ratios of figures measured here:
 Load from elsewhere on a shared machine only ever adds time, so the fastest round is the least
 disturbed measure of what a backend costs: it picks the best backend (fastest of 40 batch-1 rounds,
 the medians printed beside) and gives each end-to-end figure (fastest of 3 runs of 120 frames).
+A ratio's two pipelines run in turns (plain, variant, plain, ...): a machine whose speed changes
+during the run (other load, its clocks) moved the plain pipeline between 148 and 261 FPS within one
+run of this file, and a plain figure measured minutes before its variant carried that into the ratio.
 Every backend runs its image path, as the runner does: uint8 crops in, the normalisation in its graph.
 Frames come from a simulated camera: 1920×1080 frames held as raw I420 buffers (what a machine vision
 camera delivers), of which the pipeline converts only the RoI to RGB, so reading costs what a camera
@@ -24,7 +27,7 @@ read costs and no video decoding (10–20 ms per 1080p frame here) hides the det
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Iterator
+from typing import Callable, Iterator
 
 import cv2
 import numpy as np
@@ -126,6 +129,20 @@ def fastest_run(runs: list[dict[str, float]]) -> dict[str, float]:
     return max(runs, key=lambda figures: figures["pipeline_fps"])
 
 
+def paired_runs(benchmark, plain: Callable[[], dict[str, float]], variant: Callable[[], dict[str, float]],
+                rounds: int = 3) -> tuple[dict[str, float], dict[str, float]] | None:
+    """The fastest of `rounds` runs each of a pipeline and its variant, run in turns (plain, variant, plain, ...), so
+    that a change of the machine's speed during the measurement (other load, clocks) reaches both alike; None where
+    benchmarks are disabled."""
+    plains: list[dict[str, float]] = []
+    variants: list[dict[str, float]] = []
+    benchmark.pedantic(lambda: (plains.append(plain()), variants.append(variant())), rounds=rounds, iterations=1,
+                       warmup_rounds=0)
+    if benchmark.stats is None:
+        return None
+    return fastest_run(plains), fastest_run(variants)
+
+
 @pytest.mark.parametrize("label", list(BACKENDS))
 def test_lightpointnet_latency_batch1(benchmark, label: str, detector, predictors) -> None:
     predict = predictors.get_or_skip(label)
@@ -170,14 +187,15 @@ def test_end_to_end_with_the_refiner_on_the_best_backend(benchmark, detector, pr
         "name": "patch", "runtime": "onnxruntime", "precision": precision,
         "calibration": {"dataset": {"name": "labelme", "root": str(labelme_root), "split": "train"}, "images": 4}})
     camera = Camera()
-    runs: list[dict[str, float]] = []
-    benchmark.pedantic(lambda: runs.append(end_to_end(detector, predictors[BEST[0]], camera, True, refiner)),
-                       rounds=3, iterations=1, warmup_rounds=0)
-    if benchmark.stats is None:
+    measured = paired_runs(benchmark, lambda: end_to_end(detector, predictors[BEST[0]], camera, True),
+                           lambda: end_to_end(detector, predictors[BEST[0]], camera, True, refiner))
+    if measured is None:
         pytest.skip("benchmarks are disabled")
-    END_TO_END[f"{BEST[0]}, two-stage, refiner=patch {precision}"] = figures = fastest_run(runs)
+    plain, figures = measured
+    END_TO_END[f"{BEST[0]}, two-stage, refiner=none"] = plain
+    END_TO_END[f"{BEST[0]}, two-stage, refiner=patch {precision}"] = figures
     print(f"\nLightPointNet + refiner=patch ({precision}) end to end on {BEST[0]}: {figures['pipeline_fps']:.1f} FPS, "
-          f"latency {figures['pipeline_latency_ms']:.1f} ms")
+          f"latency {figures['pipeline_latency_ms']:.1f} ms; in turns with refiner=none {plain['pipeline_fps']:.1f} FPS")
 
 
 @pytest.mark.parametrize("tracker", FRAME_TRACKERS)
@@ -185,14 +203,13 @@ def test_end_to_end_with_a_frame_tracker_on_the_best_backend(benchmark, detector
     if not BEST:
         pytest.skip("run with the end-to-end benchmark, which picks the best backend")
     camera = Camera()
-    runs: list[dict[str, float]] = []
-    benchmark.pedantic(lambda: runs.append(end_to_end(detector, predictors[BEST[0]], camera, True, tracker=tracker)),
-                       rounds=3, iterations=1, warmup_rounds=0)
-    if benchmark.stats is None:
+    measured = paired_runs(benchmark, lambda: end_to_end(detector, predictors[BEST[0]], camera, True, tracker="none"),
+                           lambda: end_to_end(detector, predictors[BEST[0]], camera, True, tracker=tracker))
+    if measured is None:
         pytest.skip("benchmarks are disabled")
-    plain = fastest_run([end_to_end(detector, predictors[BEST[0]], camera, True, tracker="none") for _ in range(3)])
-    END_TO_END[f"{BEST[0]}, two-stage, tracker=none"] = plain
-    END_TO_END[f"{BEST[0]}, two-stage, tracker={tracker}"] = figures = fastest_run(runs)
+    plain, figures = measured
+    END_TO_END[f"{BEST[0]}, two-stage, tracker=none beside {tracker}"] = plain
+    END_TO_END[f"{BEST[0]}, two-stage, tracker={tracker}"] = figures
     print(f"\nLightPointNet + tracker={tracker} end to end on {BEST[0]}: {figures['pipeline_fps']:.1f} FPS "
           f"(track {figures['pipeline_ms.track']:.2f} ms per frame), with tracker=none {plain['pipeline_fps']:.1f} FPS "
           f"(track {plain['pipeline_ms.track']:.2f} ms)")
@@ -214,13 +231,14 @@ def test_real_time_ratios() -> None:
           f"i.e. {BAR_FPS:.0f} FPS)")
     print(f"  end to end on {best} / PyTorch eager fp32 end to end: "
           f"{fps / END_TO_END['pytorch fp32, two-stage']['pipeline_fps']:.2f}")
-    refined = [label for label in END_TO_END if "refiner" in label]
-    if refined:
-        print(f"  end to end on {refined[0]} / without the refiner: "
-              f"{END_TO_END[refined[0]]['pipeline_fps'] / fps:.2f} (bar {REFINER_BAR:.2f})")
-    none = END_TO_END.get(f"{BEST[0]}, two-stage, tracker=none")
+    refined = [label for label in END_TO_END if "refiner=patch" in label]
+    unrefined = END_TO_END.get(f"{best}, refiner=none")
+    if refined and unrefined:
+        print(f"  end to end on {refined[0]} / without the refiner, in turns: "
+              f"{END_TO_END[refined[0]]['pipeline_fps'] / unrefined['pipeline_fps']:.2f} (bar {REFINER_BAR:.2f})")
     for name in FRAME_TRACKERS:
         flow = END_TO_END.get(f"{BEST[0]}, two-stage, tracker={name}")
+        none = END_TO_END.get(f"{BEST[0]}, two-stage, tracker=none beside {name}")
         if flow and none:
             print(f"  end to end with tracker={name} / with tracker=none: {flow['pipeline_fps'] / none['pipeline_fps']:.2f} "
                   f"(bar {FRAME_TRACKER_BAR:.2f}; track stage {flow['pipeline_ms.track']:.2f} against "
