@@ -13,6 +13,7 @@ from benchbench.core.config import build_plugin
 from benchbench.core.contracts import Refiner
 from benchbench.core.registry import AXES, find_plugins, get_plugin_class
 from benchbench.nn.checkpoints import CheckpointMeta, read_checkpoint, save_checkpoint
+from benchbench.nn.detector import to_input
 from benchbench.nn.refiner import PatchRefinerNet
 from benchbench.run.pipeline import Loop
 from benchbench.run.runner import make_predict
@@ -106,6 +107,21 @@ def test_the_training_command_runs_a_step_and_resumes(labelme_root: Path, tmp_pa
         train_on_drawn_edges(labelme_root, tmp_path, "max_steps=3", "jitter_px=4")
 
 
+def test_training_from_init_starts_at_its_weights_and_refuses_another_network(labelme_root: Path, tmp_path: Path) -> None:
+    assert train_on_drawn_edges(labelme_root, tmp_path / "a", "max_steps=2") == 0
+    start = read_checkpoint(tmp_path / "a" / "last.pt")["state_dict"]
+    # lr=0: the fine-tune's weights are init's (the batch-norm statistics still move)
+    assert train_on_drawn_edges(labelme_root, tmp_path / "b", "max_steps=1", "lr=0", f"init={tmp_path / 'a' / 'last.pt'}") == 0
+    tuned = read_checkpoint(tmp_path / "b" / "last.pt")["state_dict"]
+    for name, value in start.items():
+        if not name.endswith(("running_mean", "running_var", "num_batches_tracked")):
+            torch.testing.assert_close(tuned[name], value, msg=name)
+    with pytest.raises(SystemExit, match=r"init=.*a/last.pt: its network options .*'hidden': 32.* are not this run's .*'hidden': 16"):
+        train_on_drawn_edges(labelme_root, tmp_path / "c", "max_steps=1", "hidden=16", f"init={tmp_path / 'a' / 'last.pt'}")
+    with pytest.raises(SystemExit, match=r"init=.*missing.pt: checkpoint .*missing.pt does not exist"):
+        train_on_drawn_edges(labelme_root, tmp_path / "d", "max_steps=1", f"init={tmp_path / 'missing.pt'}")
+
+
 @pytest.mark.slow
 def test_a_refiner_trained_on_drawn_edges_moves_points_towards_them(labelme_root: Path, tmp_path: Path) -> None:
     torch.manual_seed(0)
@@ -167,6 +183,25 @@ def test_a_patch_or_context_the_network_cannot_take_is_one_line_naming_it(labelm
     with pytest.raises(SystemExit, match=rf"^python -m benchbench.train: {message}$"):
         train_on_drawn_edges(labelme_root, tmp_path, "max_steps=1", option)
     assert not (tmp_path / "last.pt").exists()
+
+
+@pytest.mark.parametrize("step", [1, 2])
+def test_patches_gathered_from_the_crop_are_grid_samples_of_the_normalised_crop(step: int) -> None:
+    images = np.random.default_rng(0).integers(0, 256, (2, 64, 80, 3), dtype=np.uint8)
+    # inside, on a pixel centre, and across each border (the samples outside are the normalised image's zeros)
+    points = torch.tensor([[[40.3, 30.7], [12.0, 20.0], [2.5, 61.2]], [[78.9, 1.1], [-3.0, 30.0], [40.0, 70.0]]])
+    net = PatchRefinerNet(patch=16, width=8, hidden=16)
+    gathered = net.sample(torch.from_numpy(images), points, step)
+    centre = (16 - 1) / 2 * step
+    xs = points[..., 0, None] + torch.arange(16) * step - centre
+    ys = points[..., 1, None] + torch.arange(16) * step - centre
+    # grid_sample's align_corners=False coordinates of the pixel positions
+    grid = torch.stack(torch.broadcast_tensors((2 * xs[:, :, None, :] + 1) / 80 - 1, (2 * ys[:, :, :, None] + 1) / 64 - 1), dim=-1)
+    expected = torch.nn.functional.grid_sample(torch.from_numpy(to_input(images)), grid.reshape(2, 3 * 16, 16, 2),
+                                               mode="bilinear", padding_mode="zeros", align_corners=False)
+    expected = expected.reshape(2, 3, 3, 16, 16).transpose(1, 2).reshape(6, 3, 16, 16)
+    np.testing.assert_allclose(gathered.numpy(), expected.numpy(), atol=1e-4)
+    assert (gathered[[4, 5]] == 0).any() and (gathered[0] != 0).all()
 
 
 @pytest.mark.parametrize("context", [0, 32])

@@ -1,7 +1,7 @@
 """ONNX export of a learned detector's network (decode included), cached by a hash of its weights.
 
-The exported graph takes `input` (float32 N×3×H×W, as preprocess() gives it, or for an ImageInput
-network the uint8 N×H×W×3 crops; N is dynamic) and returns `points` (float32 N×3×2 pixels), so
+The exported graph takes `input` (float32 N×3×H×W, as preprocess() gives it, or for a network that
+takes crops, an ImageInput's, the uint8 N×H×W×3 crops; N is dynamic) and returns `points` (float32 N×3×2 pixels), so
 ONNX Runtime and TensorRT return points as PyTorch does.
 A cached file that is not a well-formed ONNX model is rebuilt.
 """
@@ -79,7 +79,8 @@ def usable_onnx(path: Path, expected_hash: str | None = None, key: str = HASH_KE
 
 def export_onnx(network: nn.Module, input_size: tuple[int, int] = (256, 256), opset: int = DEFAULT_OPSET,
                 extra_inputs: Mapping[str, torch.Tensor] | None = None) -> Path:
-    """The ONNX file of an eval-mode network taking N×3×H×W, or N×H×W×3 uint8 for an ImageInput (input_size is W, H);
+    """The ONNX file of an eval-mode network taking N×3×H×W, or N×H×W×3 uint8 where it `takes_crops` (an ImageInput;
+    input_size is W, H);
     exported once per weights hash. `extra_inputs` names further inputs after it by example tensors, batch first
     (a refiner's coarse points)."""
     import onnx
@@ -90,7 +91,7 @@ def export_onnx(network: nn.Module, input_size: tuple[int, int] = (256, 256), op
     if usable_onnx(target, digest):
         return target
     width, height = input_size
-    example = ImageInput.example(input_size) if isinstance(network, ImageInput) else torch.zeros(1, 3, height, width)
+    example = ImageInput.example(input_size) if getattr(network, "takes_crops", False) else torch.zeros(1, 3, height, width)
     extras = dict(extra_inputs or {})
     was_training = network.training
     try:

@@ -9,7 +9,7 @@ the result at the borders, where the convolution pads the normalised image with 
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import ClassVar, Sequence
 
 import numpy as np
 import torch
@@ -18,6 +18,9 @@ from torch import nn
 
 class ImageInput(nn.Module):
     """A network that takes uint8 N×H×W×3 RGB crops and normalises them as the wrapped network was trained on."""
+
+    takes_crops: ClassVar[bool] = True
+    """Its first input is uint8 N×H×W×3 crops (deploy.export traces it with example())."""
 
     def __init__(self, network: nn.Module, mean: Sequence[float], std: Sequence[float],
                  memory_format: torch.memory_format = torch.contiguous_format) -> None:

@@ -3,8 +3,8 @@
 One convolutional trunk is shared by the three points; a learned embedding of the point type
 (P_w, P_r1, P_r2) is added to its first features, so that one network learns what each point
 is placed on. The patches are sampled inside the forward (bilinear, at the coarse point's exact
-sub-pixel position), so the network maps (normalised crops, coarse points) to refined points and
-exports to ONNX as one graph. With `context`, a second patch `context` pixels wide, sampled on the
+sub-pixel position, gathered from the uint8 crop and normalised as the detectors' inputs), so the
+network maps (crops, coarse points) to refined points and exports to ONNX as one graph. With `context`, a second patch `context` pixels wide, sampled on the
 same P×P grid (every context/P pixels), is stacked on the first as three more channels: it shows
 the flange's inner face and the rail head's both corners that a small patch cuts off.
 """
@@ -12,12 +12,14 @@ the flange's inner face and the rail head's both corners that a small patch cuts
 from __future__ import annotations
 
 from pathlib import Path
+from typing import ClassVar
 
 import torch
 import torch.nn.functional as F
 from torch import nn
 
 from benchbench.core.keypoints import POINT_NAMES
+from benchbench.nn.detector import MEAN, STD
 from benchbench.core.paths import cache_dir
 from benchbench.core.problems import ConfigError, ConfigProblem
 
@@ -32,17 +34,47 @@ def conv_block(c_in: int, c_out: int, stride: int = 1) -> nn.Sequential:
     return nn.Sequential(nn.Conv2d(c_in, c_out, 3, stride, 1, bias=False), nn.BatchNorm2d(c_out), nn.ReLU(inplace=True))
 
 
-def patch_grid(points: torch.Tensor, patch: int, height: int, width: int, step: float = 1.0) -> torch.Tensor:
-    """grid_sample grid (N·K, patch, patch, 2) of patch×patch samples `step` px apart centred on each point (N, K, 2) px.
+def sample_taps(patch: int, step: int) -> tuple[list[int], slice, slice]:
+    """The pixel offsets from a patch's first sample that its bilinear samples read, and which of them are each
+    sample's lower and upper neighbour."""
+    if step == 1:
+        return list(range(patch + 1)), slice(0, patch), slice(1, patch + 1)
+    return [i * step + d for i in range(patch) for d in (0, 1)], slice(0, None, 2), slice(1, None, 2)
 
-    Pixel centres are at integer coordinates (benchbench.core.keypoints), so pixel x lies at
-    (2x + 1) / width − 1 in grid_sample's align_corners=False coordinates.
+
+def sample_patches(images: torch.Tensor, points: torch.Tensor, patch: int, step: int = 1) -> tuple[torch.Tensor, torch.Tensor]:
+    """Bilinear samples (N, K, C, patch, patch) `step` px apart centred on each point (N, K, 2) px of images N×H×W×C,
+    zero outside the image, and the weight (N, K, 1, patch, patch) of the samples' pixels that lie inside it.
+
+    Pixel centres are at integer coordinates (benchbench.core.keypoints). The pixels are gathered
+    from the image as it is (uint8 crops), so that nothing is computed over the whole crop; the
+    weight lets an affine normalisation of the samples give what sampling the normalised image
+    would, zeros outside included.
     """
-    steps = (torch.arange(patch, dtype=points.dtype, device=points.device) - (patch - 1) / 2) * step
-    centres = points.reshape(-1, 1, 1, 2)
-    gx = (centres[..., 0] + steps.view(1, 1, patch)).expand(-1, patch, patch)
-    gy = (centres[..., 1] + steps.view(1, patch, 1)).expand(-1, patch, patch)
-    return torch.stack(((2 * gx + 1) / width - 1, (2 * gy + 1) / height - 1), dim=-1)
+    n, height, width, channels = images.shape
+    k = points.shape[1]
+    first = points - (patch - 1) / 2 * step
+    # a patch's samples lie a whole number of pixels apart: they share one fractional position
+    origin = torch.floor(first)
+    frac = first - origin
+    offsets, lower, upper = sample_taps(patch, step)
+    taps = origin[..., None] + torch.tensor(offsets, dtype=points.dtype, device=points.device)  # (N, K, 2, T)
+    xs, ys = taps[:, :, 0, None, None, :], taps[:, :, 1, None, :, None]
+    inside_x = ((xs >= 0) & (xs <= width - 1)).to(points.dtype)
+    inside_y = ((ys >= 0) & (ys <= height - 1)).to(points.dtype)
+    first_pixel = (torch.arange(n, device=points.device) * (height * width)).to(points.dtype).reshape(n, 1, 1, 1, 1)
+    index = (first_pixel + ys.clamp(0, height - 1) * width + xs.clamp(0, width - 1)).to(torch.int64)[:, :, 0]
+    # pixels gathered whole, then turned channels first (N, K, C, T, T) while uint8: every later broadcast runs
+    # over whole rows, and the transpose moves bytes, not floats
+    gathered = images.reshape(-1, channels)[index].permute(0, 1, 4, 2, 3)
+    window = gathered.to(points.dtype) * (inside_y * inside_x)
+    fx, fy = frac[..., 0].reshape(n, k, 1, 1, 1), frac[..., 1].reshape(n, k, 1, 1, 1)
+
+    def lerp(values: torch.Tensor, f: torch.Tensor, dim: int) -> torch.Tensor:
+        low, high = (values[(slice(None),) * dim + (taken,)] for taken in (lower, upper))
+        return low + f * (high - low)
+
+    return lerp(lerp(window, fy, 3), fx, 4), lerp(inside_y, fy, 3) * lerp(inside_x, fx, 4)
 
 
 ALL_POINTS: tuple[int, ...] = tuple(range(len(POINT_NAMES)))
@@ -80,7 +112,11 @@ class PatchOffsets(nn.Module):
 
 
 class PatchRefinerNet(nn.Module):
-    """forward(x N×3×H×W normalised crops, points N×3×2 px) -> N×3×2 refined points in px."""
+    takes_crops: ClassVar[bool] = True
+    """Its first input is uint8 N×H×W×3 crops, as an ImageInput's (deploy.export traces it so)."""
+
+    """forward(images uint8 N×H×W×3 RGB crops, points N×3×2 px) -> N×3×2 refined points in px; the patches are
+    normalised as the detectors' inputs (benchbench.nn.detector.to_input)."""
 
     def __init__(self, patch: int = 48, width: int = 32, hidden: int = 128, context: int = 0) -> None:
         super().__init__()
@@ -92,36 +128,37 @@ class PatchRefinerNet(nn.Module):
         self.offsets = PatchOffsets(patch, width, hidden, self.channels)
         self.moved: tuple[int, ...] = ALL_POINTS
         """The points forward refines (indices into P_w, P_r1, P_r2); the others pass through, and cost nothing."""
+        # not in the state dict: the normalisation is the detectors', not learned
+        self.register_buffer("offset", torch.tensor(MEAN * 255.0, dtype=torch.float32), persistent=False)
+        self.register_buffer("scale", torch.tensor(1.0 / (STD * 255.0), dtype=torch.float32), persistent=False)
 
     def extra_repr(self) -> str:
         # in the repr, so that an export's cache key (deploy.export.network_hash) tells the points it refines
         return f"moved={self.moved}"
 
-    def sample(self, x: torch.Tensor, points: torch.Tensor, step: float) -> torch.Tensor:
-        """The (N·K, 3, patch, patch) patches of samples `step` px apart centred on the points."""
-        n, k = points.shape[:2]
-        height, width = x.shape[-2:]
-        grid = patch_grid(points, self.patch, height, width, step).reshape(n, k * self.patch, self.patch, 2)
-        sampled = F.grid_sample(x, grid, mode="bilinear", padding_mode="zeros", align_corners=False)
-        # (N, 3, K·P, P) -> (N·K, 3, P, P)
-        return sampled.reshape(n, 3, k, self.patch, self.patch).transpose(1, 2).reshape(n * k, 3, self.patch, self.patch)
+    def sample(self, images: torch.Tensor, points: torch.Tensor, step: int) -> torch.Tensor:
+        """The (N·K, 3, patch, patch) normalised patches of samples `step` px apart centred on the points."""
+        samples, inside = sample_patches(images, points, self.patch, step)
+        normalised = (samples - self.offset.view(3, 1, 1) * inside) * self.scale.view(3, 1, 1)
+        return normalised.reshape(-1, 3, self.patch, self.patch)
 
-    def patches(self, x: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
+    def patches(self, images: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
         """The (N·K, C, patch, patch) network input: the full-resolution patch, and the context patch beside it."""
-        full = self.sample(x, points, 1.0)
+        full = self.sample(images, points, 1)
         if not self.context:
             return full
         # a wide patch sampled every `step` px first averages an odd (centred) area about that wide, so it does not alias
         step = self.context // self.patch
+        x = images.permute(0, 3, 1, 2).to(points.dtype)
         smoothed = F.avg_pool2d(x, 2 * (step // 2) + 1, stride=1, padding=step // 2, count_include_pad=False)
-        return torch.cat([full, self.sample(smoothed, points, float(step))], dim=1)
+        return torch.cat([full, self.sample(smoothed.permute(0, 2, 3, 1).contiguous(), points, step)], dim=1)
 
-    def forward(self, x: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
+    def forward(self, images: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
         """Refined points (N, 3, 2) px: each moved coarse point plus the offset read off its patch, the others as given."""
-        points = points.to(x.dtype)
+        points = points.to(torch.float32)
         moved = list(self.moved)
         chosen = points[:, moved]
-        refined = chosen + self.offsets(self.patches(x, chosen), self.moved).reshape(chosen.shape)
+        refined = chosen + self.offsets(self.patches(images, chosen), self.moved).reshape(chosen.shape)
         if self.moved == ALL_POINTS:
             return refined
         return torch.stack([refined[:, moved.index(k)] if k in moved else points[:, k] for k in ALL_POINTS], dim=1)

@@ -8,6 +8,7 @@ share of the batches (`corrupt_fraction`) comes from a copy of the crops corrupt
 swing set (one scene, the wheel at two positions) are refined, and the error of the difference
 of their D = x_w − x_r1 is penalised, so that a network cannot lower its loss by placing P_w at
 a typical distance from the rail. The best epoch on the validation split (mean x-error) is kept as best.pt.
+With `init`, training starts from a refiner checkpoint of the same network options (a fine-tune).
 """
 
 from __future__ import annotations
@@ -16,14 +17,16 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Iterator, Sequence
 
+import sys
+
 import numpy as np
 import torch
 from tqdm import tqdm
 
 from benchbench.core.config import build_plugin
 from benchbench.metrics.bins import point_metrics
-from benchbench.nn.checkpoints import CheckpointMeta, export_weights
-from benchbench.nn.detector import to_input
+from benchbench.nn.checkpoints import (CheckpointMeta, CheckpointMismatch, checkpoint_meta, export_weights, load_into,
+                                       read_checkpoint)
 from benchbench.nn.refiner import PatchRefinerNet, trained_refiner_dir
 from benchbench.training.cascade import cascade_centres, detector_points
 from benchbench.training.epochs import read_resume
@@ -90,6 +93,9 @@ class RefinerTrainConfig(MotionTermOptions, RunOptions):
     """Checkpoints; empty: <cache>/train/refiner_<refiner>, where the refiner looks for weights."""
     export: str = ""
     """Also copy the best epoch's weights here (e.g. the shipped file); empty: only <run_dir>/best.pt."""
+    init: str = ""
+    """Start from this refiner checkpoint (same patch, width, hidden and context) instead of random weights;
+    a run that resumes from last.pt ignores it."""
 
 
 def network_options(config: RefinerTrainConfig) -> dict[str, int]:
@@ -116,7 +122,7 @@ def jittered(keypoints: np.ndarray, jitter: float, rng: np.random.Generator) -> 
 
 def refine(net: PatchRefinerNet, images: np.ndarray, centres: np.ndarray) -> torch.Tensor:
     """The network's refined points for uint8 crops and patch centres."""
-    return net(torch.from_numpy(to_input(images)), torch.from_numpy(centres))
+    return net(torch.from_numpy(np.ascontiguousarray(images, dtype=np.uint8)), torch.from_numpy(centres))
 
 
 def motion_loss(net: PatchRefinerNet, swing: SwingSets, pairs: int, jitter: float, rng: np.random.Generator) -> torch.Tensor:
@@ -153,6 +159,20 @@ def summary(metrics: dict[str, float]) -> str:
             f"P_r1 {metrics['bin_0_1.P_r1']:.1%} P_r2 {metrics['bin_0_1.P_r2']:.1%}")
 
 
+def start_from(net: PatchRefinerNet, config: RefinerTrainConfig) -> None:
+    """Load the weights of refiner checkpoint `config.init` into `net`, or stop naming the file and what is wrong."""
+    path = Path(config.init).expanduser()
+    try:
+        # the options first: a network of other sizes would otherwise be refused tensor by tensor
+        trained = checkpoint_meta(read_checkpoint(path)).config
+        if trained != network_options(config):
+            raise CheckpointMismatch(f"its network options {trained} are not this run's {network_options(config)}")
+        start = load_into(net, path, (3, config.patch, config.patch))
+    except (FileNotFoundError, ValueError, KeyError, TypeError) as exc:  # CheckpointMismatch is a ValueError
+        raise SystemExit(f"{PROGRAM}: init={config.init}: {exc}") from exc
+    print(f"starting from {config.init} ({start.epochs} epochs of {start.plugin})", file=sys.stderr)
+
+
 def train(config: RefinerTrainConfig, command: str = "") -> Path:
     """Train the refiner; returns the path of its best checkpoint."""
     if config.threads:
@@ -163,6 +183,8 @@ def train(config: RefinerTrainConfig, command: str = "") -> Path:
     run_dir = Path(config.run_dir) if config.run_dir else trained_refiner_dir(config.refiner)
     run_dir.mkdir(parents=True, exist_ok=True)
     payload = read_resume(run_dir, PROGRAM) if config.resume else None
+    if payload is None and config.init:
+        start_from(net, config)
     train_split = load_split(config.dataset, config.train_split, config.train_limit)
     val_split = load_split(config.dataset, config.val_split, config.val_limit)
     swing = load_swing(config.dataset, config.train_split, config.swing_shifts) if config.swing_shifts else None

@@ -16,12 +16,11 @@ from benchbench.core.keypoints import CROP_SIZE, POINT_NAMES
 from benchbench.core.problems import ConfigProblem
 from benchbench.core.ranges import at_least, found, one_of
 from benchbench.deploy.export import INPUT_NAME, export_onnx
-from benchbench.deploy.image_input import ImageInput
 from benchbench.deploy.quantize import CalibrationConfig, CalibrationData, QuantSettings, quantize_int8, spread
 from benchbench.deploy.sessions import session_options
 from benchbench.nn.checkpoints import checkpoint_meta, load_into, read_checkpoint
 from benchbench.nn.complexity import count_complexity
-from benchbench.nn.detector import MEAN, STD, to_input
+from benchbench.nn.detector import MEAN, STD
 from benchbench.nn.refiner import PatchRefinerNet, trained_refiner_dir
 from benchbench.nn.weights import resolve_weights, weights_card
 
@@ -112,15 +111,14 @@ class PatchRefiner(Refiner):
     def torch_forward(self, images: np.ndarray, centres: np.ndarray) -> np.ndarray:
         """Refined points of uint8 crops N×H×W×3 and centres N×3×2 on PyTorch."""
         with torch.inference_mode():
-            return self.net(torch.from_numpy(to_input(images)), torch.from_numpy(centres)).numpy()
+            return self.net(torch.from_numpy(images), torch.from_numpy(centres)).numpy()
 
     def onnx_forward(self) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
-        """torch_forward's counterpart on ONNX Runtime, the graph (the normalisation its first ops) exported once
-        per weights."""
+        """torch_forward's counterpart on ONNX Runtime, the graph (the patches' sampling and normalisation
+        included) exported once per weights."""
         import onnxruntime as ort
 
-        graph = ImageInput(self.net, MEAN, STD)
-        model = export_onnx(graph, (CROP_SIZE, CROP_SIZE), extra_inputs={POINTS_INPUT: torch.zeros(1, 3, 2)})
+        model = export_onnx(self.net, (CROP_SIZE, CROP_SIZE), extra_inputs={POINTS_INPUT: torch.zeros(1, 3, 2)})
         if self.config.precision == "int8":
             model = quantize_int8(model, INT8, self.calibration())
         # its threads must not spin between calls: the detector's session runs on the same cores in between
