@@ -237,7 +237,7 @@ def test_the_refiner_moves_only_the_points_it_is_given_and_rejects_unknown_ones(
     images = np.stack([edge_image(shift) for shift in (-3, 4)])
     points = np.array([[[x + 2.0, 150.0] for x in EDGE_XS]] * 2, np.float32)
     every = build_plugin("refiner", {"name": "patch", "points": ["P_w", "P_r1", "P_r2"]}).refine(images, points)
-    assert build_plugin("refiner", {"name": "patch"}).config.points == ["P_r1", "P_r2"]
+    assert build_plugin("refiner", {"name": "patch"}).config.points == ["P_w", "P_r1", "P_r2"]
     rails = build_plugin("refiner", {"name": "patch", "points": ["P_r1"]}).refine(images, points)
     np.testing.assert_array_equal(rails[:, [0, 2]], points[:, [0, 2]])
     np.testing.assert_allclose(rails[:, 1], every[:, 1], atol=1e-5)

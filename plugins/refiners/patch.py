@@ -52,10 +52,8 @@ class PatchRefiner(Refiner):
         threads: int = 1
         """ONNX Runtime intra-op threads (0: one per core). One by default: three small patches per crop gain less from a
         second thread than handing the work between cores costs, and the detector's session needs the cores between."""
-        points: list[str] = field(default_factory=lambda: ["P_r1", "P_r2"])
-        """The points the refiner moves; the others keep the detector's place. P_w is left to the detector by default:
-        moving it helps LightPointNet on the test stills (37% → 45% in 0–1 px) but moves it off on the six
-        sequences (27–29% → 8%)."""
+        points: list[str] = field(default_factory=lambda: list(POINT_NAMES))
+        """The points the refiner moves; the others keep the detector's place (and their patches cost nothing)."""
 
         def check(self) -> list[ConfigProblem]:
             """A known runtime and precision (int8 on onnxruntime only), at least one crop per pass, known points."""
@@ -111,7 +109,8 @@ class PatchRefiner(Refiner):
     def torch_forward(self, images: np.ndarray, centres: np.ndarray) -> np.ndarray:
         """Refined points of uint8 crops N×H×W×3 and centres N×3×2 on PyTorch."""
         with torch.inference_mode():
-            return self.net(torch.from_numpy(images), torch.from_numpy(centres)).numpy()
+            # torch takes no read-only arrays (a memory-mapped dataset's crops)
+            return self.net(torch.from_numpy(np.require(images, requirements="W")), torch.from_numpy(centres)).numpy()
 
     def onnx_forward(self) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
         """torch_forward's counterpart on ONNX Runtime, the graph (the patches' sampling and normalisation
