@@ -26,7 +26,7 @@ def test_key_ignores_volatile_keys_but_not_the_rest():
 
 
 def test_options_added_later_at_their_neutral_value_keep_the_keys_of_older_records():
-    older = read_record(reference_dir() / "8500a65a9dc8a3ab.json")
+    older = read_record(reference_dir() / "dbe35dad8089f226.json")
     assert "weeds_share" not in older.config["dataset"]
     assert run_key(older.config, older.fingerprints) == older.key
     newer = {**older.config, "dataset": {**older.config["dataset"], **{k: v for (g, k), v in KEY_NEUTRAL.items()

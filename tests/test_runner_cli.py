@@ -99,7 +99,7 @@ def test_unknown_name_is_one_line_listing_names(plugin_python, tmp_path):
 
 def test_sweep_runs_the_cross_product_and_records_failures(plugin_python, labelme_root, tmp_path):
     out = tmp_path / "results"
-    args = [*data_args(labelme_root, out), "detector=example_edges", "-m", "tracker=example_shift,none",
+    args = [*data_args(labelme_root, out), "detector=example_edges", "refiner=none", "-m", "tracker=example_shift,none",
             "corruption=example_roll,none"]
     result = run_benchbench(plugin_python, *args, cwd=tmp_path)
     assert result.returncode == 0, result.stderr
