@@ -1,8 +1,8 @@
 """ONNX export of a learned detector's network (decode included), cached by a hash of its weights.
 
-The exported graph takes `input` (float32 N×3×H×W, as preprocess() gives it, or for a network that
-takes crops, an ImageInput's, the uint8 N×H×W×3 crops; N is dynamic) and returns `points` (float32 N×3×2 pixels), so
-ONNX Runtime and TensorRT return points as PyTorch does.
+The exported graph takes `input` (float32 N×3×H×W, as preprocess() gives it, or the uint8 N×H×W×3
+crops for a network that `takes_crops`, such as an ImageInput; N is dynamic) and returns `points`
+(float32 N×3×2 pixels), so ONNX Runtime and TensorRT return points as PyTorch does.
 A cached file that is not a well-formed ONNX model is rebuilt.
 """
 
@@ -79,9 +79,8 @@ def usable_onnx(path: Path, expected_hash: str | None = None, key: str = HASH_KE
 
 def export_onnx(network: nn.Module, input_size: tuple[int, int] = (256, 256), opset: int = DEFAULT_OPSET,
                 extra_inputs: Mapping[str, torch.Tensor] | None = None) -> Path:
-    """The ONNX file of an eval-mode network taking N×3×H×W, or N×H×W×3 uint8 where it `takes_crops` (an ImageInput;
-    input_size is W, H);
-    exported once per weights hash. `extra_inputs` names further inputs after it by example tensors, batch first
+    """The ONNX file of an eval-mode network taking N×3×H×W, or N×H×W×3 uint8 where it `takes_crops` (input_size is
+    W, H); exported once per weights hash. `extra_inputs` names further inputs after it by example tensors, batch first
     (a refiner's coarse points)."""
     import onnx
 

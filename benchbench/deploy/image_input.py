@@ -15,6 +15,8 @@ import numpy as np
 import torch
 from torch import nn
 
+from benchbench.nn.detector import uint8_normalisation
+
 
 class ImageInput(nn.Module):
     """A network that takes uint8 N×H×W×3 RGB crops and normalises them as the wrapped network was trained on."""
@@ -27,8 +29,9 @@ class ImageInput(nn.Module):
         super().__init__()
         self.network = network
         self.memory_format = memory_format
-        self.register_buffer("offset", torch.tensor(np.asarray(mean, np.float32) * 255.0).view(1, 3, 1, 1))
-        self.register_buffer("scale", torch.tensor(1.0 / (np.asarray(std, np.float32) * 255.0)).view(1, 3, 1, 1))
+        offset, scale = uint8_normalisation(mean, std)
+        self.register_buffer("offset", offset.view(1, 3, 1, 1))
+        self.register_buffer("scale", scale.view(1, 3, 1, 1))
 
     def forward(self, images: torch.Tensor, *extra: torch.Tensor) -> torch.Tensor:
         """The wrapped network on the normalised crops, and on any further inputs it takes (a refiner's points)."""

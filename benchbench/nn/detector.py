@@ -9,7 +9,7 @@ from __future__ import annotations
 import re
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Sequence
 
 import cv2
 import numpy as np
@@ -33,6 +33,12 @@ STD = np.array([0.229, 0.224, 0.225], dtype=np.float32)
 def trained_dir(detector: str) -> Path:
     """Where `python -m benchbench.train detector=<name>` writes its checkpoints by default."""
     return cache_dir() / "train" / detector
+
+
+def uint8_normalisation(mean: Sequence[float], std: Sequence[float]) -> tuple[torch.Tensor, torch.Tensor]:
+    """float32 per-channel (offset, scale) such that (x − offset) · scale = (x / 255 − mean) / std for uint8 values x."""
+    return (torch.tensor(np.asarray(mean, np.float32) * 255.0),
+            torch.tensor(1.0 / (np.asarray(std, np.float32) * 255.0)))
 
 
 def to_input(images: np.ndarray) -> np.ndarray:

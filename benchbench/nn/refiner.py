@@ -4,8 +4,9 @@ One convolutional trunk is shared by the three points; a learned embedding of th
 (P_w, P_r1, P_r2) is added to its first features, so that one network learns what each point
 is placed on. The patches are sampled inside the forward (bilinear, at the coarse point's exact
 sub-pixel position, gathered from the uint8 crop and normalised as the detectors' inputs), so the
-network maps (crops, coarse points) to refined points and exports to ONNX as one graph. With `context`, a second patch `context` pixels wide, sampled on the
-same P×P grid (every context/P pixels), is stacked on the first as three more channels: it shows
+network maps (crops, coarse points) to refined points and exports to ONNX as one graph. With
+`context`, a second patch `context` pixels wide, sampled on the same P×P grid (every context/P
+pixels), is stacked on the first as three more channels: it shows
 the flange's inner face and the rail head's both corners that a small patch cuts off.
 """
 
@@ -19,9 +20,9 @@ import torch.nn.functional as F
 from torch import nn
 
 from benchbench.core.keypoints import POINT_NAMES
-from benchbench.nn.detector import MEAN, STD
 from benchbench.core.paths import cache_dir
 from benchbench.core.problems import ConfigError, ConfigProblem
+from benchbench.nn.detector import MEAN, STD, uint8_normalisation
 
 
 def trained_refiner_dir(name: str) -> Path:
@@ -112,11 +113,11 @@ class PatchOffsets(nn.Module):
 
 
 class PatchRefinerNet(nn.Module):
-    takes_crops: ClassVar[bool] = True
-    """Its first input is uint8 N×H×W×3 crops, as an ImageInput's (deploy.export traces it so)."""
-
     """forward(images uint8 N×H×W×3 RGB crops, points N×3×2 px) -> N×3×2 refined points in px; the patches are
     normalised as the detectors' inputs (benchbench.nn.detector.to_input)."""
+
+    takes_crops: ClassVar[bool] = True
+    """Its first input is uint8 N×H×W×3 crops, as an ImageInput's (deploy.export traces it so)."""
 
     def __init__(self, patch: int = 48, width: int = 32, hidden: int = 128, context: int = 0) -> None:
         super().__init__()
@@ -129,8 +130,9 @@ class PatchRefinerNet(nn.Module):
         self.moved: tuple[int, ...] = ALL_POINTS
         """The points forward refines (indices into P_w, P_r1, P_r2); the others pass through, and cost nothing."""
         # not in the state dict: the normalisation is the detectors', not learned
-        self.register_buffer("offset", torch.tensor(MEAN * 255.0, dtype=torch.float32), persistent=False)
-        self.register_buffer("scale", torch.tensor(1.0 / (STD * 255.0), dtype=torch.float32), persistent=False)
+        offset, scale = uint8_normalisation(MEAN, STD)
+        self.register_buffer("offset", offset.view(3, 1, 1), persistent=False)
+        self.register_buffer("scale", scale.view(3, 1, 1), persistent=False)
 
     def extra_repr(self) -> str:
         # in the repr, so that an export's cache key (deploy.export.network_hash) tells the points it refines
@@ -139,7 +141,7 @@ class PatchRefinerNet(nn.Module):
     def sample(self, images: torch.Tensor, points: torch.Tensor, step: int) -> torch.Tensor:
         """The (N·K, 3, patch, patch) normalised patches of samples `step` px apart centred on the points."""
         samples, inside = sample_patches(images, points, self.patch, step)
-        normalised = (samples - self.offset.view(3, 1, 1) * inside) * self.scale.view(3, 1, 1)
+        normalised = (samples - self.offset * inside) * self.scale
         return normalised.reshape(-1, 3, self.patch, self.patch)
 
     def patches(self, images: torch.Tensor, points: torch.Tensor) -> torch.Tensor:

@@ -13,11 +13,10 @@ With `init`, training starts from a refiner checkpoint of the same network optio
 
 from __future__ import annotations
 
+import sys
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Iterator, Sequence
-
-import sys
 
 import numpy as np
 import torch

@@ -109,7 +109,7 @@ class PatchRefiner(Refiner):
     def torch_forward(self, images: np.ndarray, centres: np.ndarray) -> np.ndarray:
         """Refined points of uint8 crops N×H×W×3 and centres N×3×2 on PyTorch."""
         with torch.inference_mode():
-            # torch takes no read-only arrays (a memory-mapped dataset's crops)
+            # torch.from_numpy warns on a read-only array (a memory-mapped dataset's crops) and may not write to one
             return self.net(torch.from_numpy(np.require(images, requirements="W")), torch.from_numpy(centres)).numpy()
 
     def onnx_forward(self) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
